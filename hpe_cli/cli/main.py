@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Compare poses with ground truth (errors, recall, NYU curve).",
     ),
     "info": ("hpe_cli.cli.info", "Show what the tool sees in a capture."),
+    "record": ("hpe_cli.cli.record", "Record depth from a Kinect v1 (libfreenect) into a capture."),
     "render": ("hpe_cli.cli.render", "Draw poses over a capture's depth (PNG folder or .mp4)."),
     "synth": ("hpe_cli.cli.synth", "Render a synthetic Kinect capture with ground truth."),
     "track": ("hpe_cli.cli.track", "Track the hand in a capture into an HDF5 pose sequence."),

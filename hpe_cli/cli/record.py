@@ -1,0 +1,100 @@
+"""`hpe record`: record a Kinect v1 (libfreenect) into a capture that `hpe track` reads."""
+
+from __future__ import annotations
+
+import logging
+
+import click
+
+from hpe_cli.cli.options import force_opt, quiet_opt
+
+log = logging.getLogger("hpe")
+
+_REASONS = {
+    "frames": "frame limit",
+    "seconds": "time limit",
+    "interrupted": "stopped by Ctrl-C",
+    "stalled": "the device went quiet",
+    "ended": "the stream ended",
+}
+
+
+@click.command("record", short_help="Record depth from a Kinect v1 into a capture.")
+@click.argument("out", type=click.Path())
+@click.option(
+    "--frames",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Stop after N depth frames (default: until Ctrl-C).",
+)
+@click.option(
+    "--seconds",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Stop S seconds after the first depth frame.",
+)
+@click.option(
+    "--device",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Which Kinect (libfreenect's device index).",
+)
+@click.option(
+    "--format",
+    "out_format",
+    type=click.Choice(["folder", "hdf5"]),
+    default=None,
+    help="folder: 16-bit PNGs in mm + camera.json + timestamps.csv; hdf5: one HDF5 capture "
+    "(formats/capture.md). Default: hdf5 if OUT ends .h5/.hdf5, else folder.",
+)
+@click.option("--rgb", is_flag=True, help="Also record the RGB stream (640×480, 8-bit).")
+@force_opt
+@quiet_opt
+def command(
+    out: str,
+    frames: int | None,
+    seconds: float | None,
+    device: int,
+    out_format: str | None,
+    rgb: bool,
+    force: bool,
+    quiet: bool,
+) -> None:
+    """Record depth from a Kinect v1 through libfreenect into OUT.
+
+    11-bit depth is converted to millimetres (raw 2047 and beyond 10 m = no data, 0); frames
+    are written as they arrive, with host-clock timestamps relative to the first frame and
+    the Kinect v1 default intrinsics in camera.json. Stops at --frames / --seconds, on Ctrl-C,
+    or when the device delivers nothing for 2 s; the capture keeps every frame received.
+    `fakenect REC hpe record OUT` records a libfreenect recording instead of a device;
+    HPE_LIBFREENECT names another libfreenect.so.0.5.
+    """
+    from hpe_cli.cli.main import setup_logging
+    from hpe_cli.record import run_record
+
+    setup_logging(quiet)
+    if frames is not None and seconds is not None:
+        raise click.UsageError("give --frames or --seconds, not both")
+    s = run_record(
+        out,
+        max_frames=frames,
+        max_seconds=seconds,
+        device=device,
+        out_format=out_format,
+        rgb=rgb,
+        force=force,
+        quiet=quiet,
+    )
+    rgb_part = f" and {s.rgb_frames} RGB" if rgb else ""
+    log.info(
+        "recorded %d depth%s frames in %.2f s (%.1f fps), %d dropped, %s, to %s (%s)",
+        s.frames,
+        rgb_part,
+        s.seconds,
+        s.fps,
+        s.dropped + s.rgb_dropped,
+        _REASONS.get(s.stop_reason, s.stop_reason),
+        s.out,
+        s.out_format,
+    )

@@ -1,0 +1,434 @@
+"""`hpe record` end to end through libfreenect's device simulator (fakenect).
+
+`hpe synth --format fakenect` (or FakenectWriter) makes a recording; `fakenect REC hpe record OUT`
+records it as a real Kinect would be recorded; the capture must hold the recording's frames,
+converted to millimetres exactly. The stop and drop logic is also tested in-process with a
+stand-in for the device.
+"""
+
+import glob
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import h5py
+import numpy as np
+import pytest
+from conftest import run_hpe
+
+from hpe_cli.capture import KINECT_V1, open_capture
+from hpe_cli.capture.fakenect import parse_index, read_raw_pgm
+from hpe_cli.capture.kinect import raw_to_m
+from hpe_cli.io.capture_file import FakenectWriter, metres_to_units
+
+FAKENECT = shutil.which("fakenect")
+FAKENECT_LIBS = sorted(glob.glob("/usr/lib/*/fakenect/libfreenect.so.0.5"))
+REAL_LIBS = sorted(glob.glob("/usr/lib/*/libfreenect.so.0.5"))
+needs_fakenect = pytest.mark.skipif(
+    FAKENECT is None or not FAKENECT_LIBS,
+    reason="libfreenect's fakenect is not installed (apt-get install libfreenect-bin)",
+)
+needs_libfreenect = pytest.mark.skipif(
+    not REAL_LIBS, reason="libfreenect is not installed (apt-get install libfreenect0.5)"
+)
+
+
+def _env(**extra: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("HPE_LIBFREENECT", "FAKENECT_PATH")}
+    env.update(extra)
+    return env
+
+
+def run_fakenect(rec: Path, *args: str, **popen) -> subprocess.CompletedProcess:
+    """`fakenect REC hpe ARGS…` (the Debian wrapper) in a subprocess."""
+    cmd = [FAKENECT, str(rec), sys.executable, "-m", "hpe_cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=_env(), **popen)
+
+
+def expected_mm(rec: Path, n: int | None = None) -> np.ndarray:
+    """The recording's depth frames (T, 480, 640) as written: raw → m (raw_to_m) → mm."""
+    names = [name for name, _, _ in parse_index(rec / "INDEX.txt")][:n]
+    return np.stack([metres_to_units(raw_to_m(read_raw_pgm(rec / f)), 0.001) for f in names])
+
+
+def folder_mm(out: Path) -> np.ndarray:
+    files = sorted(out.glob("*.png"))
+    return np.stack([cv2.imread(str(f), cv2.IMREAD_UNCHANGED) for f in files])
+
+
+def read_times(csv: Path) -> list[tuple[str, float]]:
+    lines = csv.read_text().splitlines()
+    assert lines[0] == "frame,seconds"
+    return [(a, float(b)) for a, b in (ln.split(",") for ln in lines[1:])]
+
+
+def one_line_error(r: subprocess.CompletedProcess) -> str:
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hpe: error: "), r.stderr
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def synth_rec(tmp_path_factory) -> Path:
+    """A 5-frame libfreenect recording made by `hpe synth --format fakenect`."""
+    rec = tmp_path_factory.mktemp("synth") / "rec"
+    r = run_hpe("synth", str(rec), "--format", "fakenect", "--frames", "5", "--no-wall", "-q")
+    assert r.returncode == 0, r.stderr
+    return rec
+
+
+@pytest.fixture(scope="module")
+def long_rec(tmp_path_factory) -> Path:
+    """90 frames (3 s at 30 fps) of random raw values, some no data (2047) or beyond 10 m."""
+    rec = tmp_path_factory.mktemp("long") / "rec"
+    rng = np.random.default_rng(5)
+    with FakenectWriter(rec, start_time=1000.0) as w:
+        for i in range(90):
+            raw = rng.integers(300, 1100, (480, 640)).astype(np.uint16)
+            raw[rng.random((480, 640)) < 0.1] = 2047
+            w.write_raw(raw, i / 30)
+    return rec
+
+
+@pytest.fixture(scope="module")
+def rgb_rec(tmp_path_factory, synth_rec) -> tuple[Path, list[np.ndarray]]:
+    """The synth recording's first 3 depth frames, each followed by a random RGB frame."""
+    rec = tmp_path_factory.mktemp("rgb") / "rec"
+    with FakenectWriter(rec, start_time=1000.0, with_rgb=True) as w:
+        for i, (name, _, _) in enumerate(parse_index(synth_rec / "INDEX.txt")[:3]):
+            w.write_raw(read_raw_pgm(synth_rec / name), i / 30)
+    rng = np.random.default_rng(7)
+    rgbs = []
+    for name in (rec / "INDEX.txt").read_text().split():
+        if name.startswith("r-"):
+            rgb = rng.integers(0, 256, (480, 640, 3)).astype(np.uint8)
+            (rec / name).write_bytes(b"P6 640 480 255\n" + rgb.tobytes())
+            rgbs.append(rgb)
+    return rec, rgbs
+
+
+# ---- through fakenect ---------------------------------------------------------------------
+
+
+@needs_fakenect
+def test_record_folder_equals_the_recording(tmp_path, synth_rec):
+    out = tmp_path / "cap"
+    r = run_fakenect(synth_rec, "record", str(out), "--frames", "4")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr
+    assert "recorded 4 depth frames" in r.stderr and "0 dropped" in r.stderr
+    assert not (tmp_path / "cap.partial").exists()
+    assert sorted(p.name for p in out.iterdir()) == [
+        *(f"{i:06d}.png" for i in range(4)),
+        "camera.json",
+        "timestamps.csv",
+    ]
+    want = expected_mm(synth_rec, 4)
+    got = folder_mm(out)
+    assert got.dtype == np.uint16 and got.shape == (4, 480, 640)
+    np.testing.assert_array_equal(got, want)
+    assert (want > 0).any() and (want == 0).any()
+    # the recording and the capture read back alike through open_capture
+    rec_cap, cap = open_capture(synth_rec), open_capture(out)
+    assert cap.kind == "folder" and len(cap) == 4
+    assert cap.camera == KINECT_V1 and cap.camera_source == str(out / "camera.json")
+    for fr, rf in zip(cap, rec_cap, strict=False):
+        np.testing.assert_array_equal(metres_to_units(fr.depth_m, 0.001), want[fr.index])
+        np.testing.assert_allclose(fr.depth_m, rf.depth_m, atol=0.0005 + 1e-6, rtol=0)
+    cam = json.loads((out / "camera.json").read_text())
+    assert cam == {**KINECT_V1.to_dict(), "depth_unit_m": 0.001}
+    times = read_times(out / "timestamps.csv")
+    assert [n for n, _ in times] == [f"{i:06d}.png" for i in range(4)]
+    t = np.array([s for _, s in times])
+    assert t[0] == 0.0 and (np.diff(t) > 0).all()
+    assert 0.05 < t[-1] < 1.0  # the recording spans 0.1 s; fakenect replays its pace
+    np.testing.assert_allclose([cap.timestamp(i) for i in range(4)], t)
+
+
+@needs_fakenect
+@pytest.mark.parametrize("name, args", [("cap.h5", []), ("cap", ["--format", "hdf5"])])
+def test_record_hdf5(tmp_path, synth_rec, name, args):
+    out = tmp_path / name
+    r = run_fakenect(synth_rec, "record", str(out), "--frames", "3", "-q", *args)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.stderr == ""
+    assert out.is_file() and not (tmp_path / f"{name}.partial").exists()
+    with h5py.File(out) as f:
+        assert f.attrs["format"] == "hpe-capture" and f.attrs["format_version"] == 1
+        assert f.attrs["frames"] == 3 and f.attrs["depth_unit_m"] == 0.001
+        assert json.loads(f.attrs["camera"]) == KINECT_V1.to_dict()
+        assert "hpe record" in f.attrs["source"] and str(synth_rec) in f.attrs["source"]
+        assert f["depth"].dtype == np.uint16 and f["depth"].shape == (3, 480, 640)
+        np.testing.assert_array_equal(f["depth"][:], expected_mm(synth_rec, 3))
+        t = f["timestamps"][:]
+        assert t[0] == 0.0 and (np.diff(t) > 0).all()
+        assert "rgb" not in f
+    cap = open_capture(out, fmt="hdf5")  # without .h5, readers need --format hdf5
+    assert cap.kind == "hdf5" and len(cap) == 3
+
+
+@needs_fakenect
+@pytest.mark.parametrize("fmt", ["folder", "hdf5"])
+def test_record_rgb(tmp_path, rgb_rec, fmt):
+    rec, rgbs = rgb_rec
+    out = tmp_path / "cap"
+    r = run_fakenect(rec, "record", str(out), "--rgb", "--frames", "3", "--format", fmt)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "recorded 3 depth and 3 RGB frames" in r.stderr
+    want = expected_mm(rec)
+    if fmt == "folder":
+        np.testing.assert_array_equal(folder_mm(out), want)
+        files = sorted((out / "rgb").glob("*.png"))
+        assert [f.name for f in files] == [f"{i:06d}.png" for i in range(3)]
+        for f, rgb in zip(files, rgbs, strict=True):
+            np.testing.assert_array_equal(cv2.imread(str(f))[..., ::-1], rgb)
+        t = [s for _, s in read_times(out / "rgb" / "timestamps.csv")]
+        assert len(open_capture(out)) == 3  # the rgb/ subfolder is not a depth frame
+    else:
+        with h5py.File(out) as f:
+            np.testing.assert_array_equal(f["depth"][:], want)
+            assert f["rgb"].dtype == np.uint8 and f["rgb"].attrs["channels"] == "RGB"
+            np.testing.assert_array_equal(f["rgb"][:], np.stack(rgbs))
+            t = list(f["rgb_timestamps"][:])
+    assert len(t) == 3 and t[0] >= 0 and (np.diff(t) > 0).all()
+
+
+@needs_fakenect
+def test_record_stops_when_the_recording_ends(tmp_path, synth_rec):
+    out = tmp_path / "cap"
+    r = run_fakenect(synth_rec, "record", str(out), "--frames", "50")
+    assert r.returncode == 0, r.stderr
+    warn = [ln for ln in r.stderr.splitlines() if ln.startswith("hpe: warning:")]
+    assert len(warn) == 1 and "after 5 depth frames received of the 50" in warn[0], r.stderr
+    np.testing.assert_array_equal(folder_mm(out), expected_mm(synth_rec))
+
+
+@needs_fakenect
+def test_record_seconds(tmp_path, long_rec):
+    out = tmp_path / "cap.h5"
+    r = run_fakenect(long_rec, "record", str(out), "--seconds", "0.4", "-q")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out) as f:
+        t = f["timestamps"][:]
+        n = len(t)
+        assert 6 <= n <= 14 and t[-1] < 0.4, t
+        np.testing.assert_array_equal(f["depth"][:], expected_mm(long_rec, n))
+
+
+@needs_fakenect
+def test_ctrl_c_keeps_every_frame_received(tmp_path, long_rec):
+    out = tmp_path / "cap"
+    cmd = [FAKENECT, str(long_rec), sys.executable, "-m", "hpe_cli", "record", str(out)]
+    p = subprocess.Popen(
+        cmd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    partial = tmp_path / "cap.partial"
+    deadline = time.monotonic() + 20
+    while not (partial / "000005.png").exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    os.killpg(p.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group
+    _, err = p.communicate(timeout=20)
+    assert p.returncode == 0, err
+    assert "Traceback" not in err and "stopped by Ctrl-C" in err
+    assert out.is_dir() and not partial.exists()
+    got = folder_mm(out)
+    n = len(got)
+    assert 6 <= n < 90
+    assert len(read_times(out / "timestamps.csv")) == n
+    np.testing.assert_array_equal(got, expected_mm(long_rec, n))
+
+
+@needs_fakenect
+def test_refuses_to_overwrite_without_force(tmp_path, synth_rec):
+    out = tmp_path / "cap"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    line = one_line_error(run_hpe("record", str(out), "--frames", "1"))
+    assert str(out) in line and "exists already" in line and "--force" in line
+    assert (out / "keep.txt").read_text() == "mine"
+    r = run_fakenect(synth_rec, "record", str(out), "--frames", "2", "--force", "-q")
+    assert r.returncode == 0, r.stderr
+    assert not (out / "keep.txt").exists() and len(folder_mm(out)) == 2
+
+
+@needs_fakenect
+def test_library_from_env_var(tmp_path, synth_rec):
+    """HPE_LIBFREENECT names the library: fakenect's, without the wrapper."""
+    out = tmp_path / "cap"
+    env = _env(HPE_LIBFREENECT=FAKENECT_LIBS[0], FAKENECT_PATH=str(synth_rec))
+    cmd = [sys.executable, "-m", "hpe_cli", "record", str(out), "--frames", "2", "-q"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=env)
+    assert r.returncode == 0, r.stderr
+    np.testing.assert_array_equal(folder_mm(out), expected_mm(synth_rec, 2))
+
+
+@needs_fakenect
+def test_device_index_beyond_the_devices(tmp_path, synth_rec):
+    line = one_line_error(run_fakenect(synth_rec, "record", str(tmp_path / "o"), "--device", "1"))
+    assert "no Kinect number 1" in line and "--device 0" in line
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o.partial").exists()
+
+
+# ---- errors without a device ----------------------------------------------------------------
+
+
+def test_missing_library_is_a_one_line_error(tmp_path):
+    env = _env(HPE_LIBFREENECT=str(tmp_path / "nowhere" / "libfreenect.so.0.5"))
+    cmd = [sys.executable, "-m", "hpe_cli", "record", str(tmp_path / "o"), "--frames", "1"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=env)
+    line = one_line_error(r)
+    assert "sudo apt-get install libfreenect0.5" in line and "HPE_LIBFREENECT" in line
+    assert str(tmp_path / "nowhere") in line
+    assert not (tmp_path / "o").exists()
+
+
+@needs_libfreenect
+def test_no_device_is_a_one_line_error(tmp_path):
+    """This machine has no Kinect: the real libfreenect finds none."""
+    cmd = [sys.executable, "-m", "hpe_cli", "record", str(tmp_path / "o"), "--frames", "1"]
+    env = _env()
+    env["LD_LIBRARY_PATH"] = ":".join(
+        p for p in env.get("LD_LIBRARY_PATH", "").split(":") if p and "fakenect" not in p
+    )
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=env)
+    line = one_line_error(r)
+    assert line == "hpe: error: no Kinect found (is it plugged in? `lsusb | grep 045e:02ae`)"
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o.partial").exists()
+
+
+def test_frames_and_seconds_exclude_each_other(tmp_path):
+    r = run_hpe("record", str(tmp_path / "o"), "--frames", "2", "--seconds", "1")
+    assert r.returncode == 2 and "not both" in r.stderr and "Traceback" not in r.stderr
+
+
+# ---- stop and drop logic with a stand-in device (in-process) --------------------------------
+
+
+class BurstKinect:
+    """Stands in for sensors.freenect.Kinect: `bursts` lists how many frames each
+    process_events call delivers; afterwards it delivers nothing but keeps returning 0."""
+
+    bursts: list[int] = []
+
+    def __init__(self, index: int = 0, library: str | None = None) -> None:
+        self.calls = 0
+        rng = np.random.default_rng(1)
+        self.raw = rng.integers(400, 1000, (480, 640)).astype(np.uint16)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def start_depth(self, handler) -> None:
+        self.on_depth = handler
+
+    def start_video(self, handler) -> None:
+        pass
+
+    def process_events(self, timeout_s: float = 0.1) -> int:
+        n = self.bursts[self.calls] if self.calls < len(self.bursts) else 0
+        self.calls += 1
+        for k in range(n):
+            self.on_depth(self.raw.copy(), k)
+        if not n:
+            time.sleep(timeout_s)
+        return 0
+
+
+def test_stall_stops_and_keeps_the_frames(tmp_path, monkeypatch):
+    from hpe_cli import record
+
+    monkeypatch.setattr("hpe_cli.sensors.freenect.Kinect", BurstKinect)
+    monkeypatch.setattr(BurstKinect, "bursts", [1, 1, 1])
+    t0 = time.monotonic()
+    s = record.run_record(tmp_path / "cap", stall_s=0.3, quiet=True)
+    assert 0.3 <= time.monotonic() - t0 < 3
+    assert s.stop_reason == "stalled" and s.frames == 3 and s.dropped == 0
+    assert len(folder_mm(tmp_path / "cap")) == 3
+
+
+def test_full_queue_drops_and_counts(tmp_path, monkeypatch):
+    from hpe_cli import record
+
+    monkeypatch.setattr("hpe_cli.sensors.freenect.Kinect", BurstKinect)
+    monkeypatch.setattr(BurstKinect, "bursts", [40])
+    s = record.run_record(tmp_path / "cap.h5", queue_size=2, stall_s=0.3, quiet=True)
+    assert s.dropped > 0 and s.frames + s.dropped == 40
+    with h5py.File(tmp_path / "cap.h5") as f:
+        assert f["depth"].shape[0] == s.frames == f.attrs["frames"]
+
+
+def test_no_frame_at_all_writes_nothing(tmp_path, monkeypatch):
+    from hpe_cli import record
+    from hpe_cli.errors import HpeError
+
+    monkeypatch.setattr("hpe_cli.sensors.freenect.Kinect", BurstKinect)
+    monkeypatch.setattr(BurstKinect, "bursts", [])
+    with pytest.raises(HpeError, match="no depth frame in 0.3 s; nothing written"):
+        record.run_record(tmp_path / "cap", first_frame_s=0.3, quiet=True)
+    assert list(tmp_path.iterdir()) == []
+
+
+# ---- the ctypes binding ---------------------------------------------------------------------
+
+
+def test_frame_mode_layout_matches_libfreenect_h():
+    from hpe_cli.sensors.freenect import FrameMode
+
+    offsets = {name: getattr(FrameMode, name).offset for name, _ in FrameMode._fields_}
+    assert offsets == {
+        "reserved": 0,
+        "resolution": 4,
+        "format": 8,
+        "bytes": 12,
+        "width": 16,
+        "height": 18,
+        "data_bits_per_pixel": 20,
+        "padding_bits_per_pixel": 21,
+        "framerate": 22,
+        "is_valid": 23,
+    }
+
+
+@pytest.mark.parametrize("lib", REAL_LIBS[:1] + FAKENECT_LIBS[:1])
+def test_modes_from_the_library(lib):
+    """freenect_find_*_mode by value through ctypes: 640×480 11-bit depth and RGB."""
+    from hpe_cli.sensors import freenect as fn
+
+    so = fn.load_library(lib)
+    d = so.freenect_find_depth_mode(fn.RESOLUTION_MEDIUM, fn.DEPTH_11BIT)
+    assert (d.is_valid, d.resolution, d.format, d.width, d.height) == (1, 1, 0, 640, 480)
+    assert (d.bytes, d.data_bits_per_pixel, d.padding_bits_per_pixel) == (640 * 480 * 2, 11, 5)
+    v = so.freenect_find_video_mode(fn.RESOLUTION_MEDIUM, fn.VIDEO_RGB)
+    assert (v.is_valid, v.width, v.height, v.data_bits_per_pixel) == (1, 640, 480, 24)
+    assert v.bytes == 640 * 480 * 3
+
+
+@pytest.mark.parametrize(
+    "r, logs, words",
+    [
+        (-1, ["Could not open camera: -3"], ["plugdev", "udev", "usermod"]),
+        (-3, [], ["plugdev"]),
+        (-1, ["Could not claim interface on camera: -6"], ["in use by another program"]),
+        (-1, ["Could not open camera: -4"], ["no Kinect found", "045e:02ae"]),
+        (-1, ["Failed to open camera subdevice or it is not disabled."], ["error -1", "replug"]),
+    ],
+)
+def test_open_errors_are_told_apart(r, logs, words):
+    from hpe_cli.sensors.freenect import Kinect
+
+    k = Kinect.__new__(Kinect)  # no library: only the message mapping
+    k.index, k.log_messages = 0, logs
+    msg = str(k._open_error(r))
+    assert "\n" not in msg and all(w in msg for w in words), msg
