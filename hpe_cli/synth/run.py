@@ -44,6 +44,10 @@ def truth_writer(path: Path, shape: HandShape, attrs: dict) -> PoseWriter:
         "finger_lengths": shape.finger_lengths.astype(np.float32),
         "joint_radii": joint_radii(shape).astype(np.float32),
     }
+    from hpe_cli.model.profile import Profile
+
+    prof = Profile(shape, name="synth", source={"method": "ground truth of hpe synth"})
+    attrs = {**attrs, "profile": prof.to_dict()}
     return PoseWriter(path, TRUTH_SERIES, static=static, attrs=attrs, force=True)
 
 
