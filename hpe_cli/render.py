@@ -17,6 +17,7 @@ import numpy as np
 
 from hpe_cli.capture.camera import Camera
 from hpe_cli.errors import HpeError
+from hpe_cli.io.pose_file import parse_frames
 from hpe_cli.model.hand_model import FINGERS, PARENTS
 
 HEADER_PX = 28  # header strip height at scale 1 (pixels)
@@ -322,24 +323,6 @@ def _header(
 
 # ---------------------------------------------------------------------------------------------
 # output
-
-
-def parse_frames(spec: str | None, n: int) -> range:
-    """`A:B` (Python slice, B exclusive, either may be empty or negative) → frame indices."""
-    if spec is None:
-        return range(n)
-    parts = spec.split(":")
-    try:
-        if len(parts) == 1:
-            a = int(parts[0])
-            return range(n)[slice(a, a + 1 if a != -1 else None)]
-        if len(parts) != 2:
-            raise ValueError
-        a = int(parts[0]) if parts[0].strip() else None
-        b = int(parts[1]) if parts[1].strip() else None
-    except ValueError:
-        raise HpeError(f"--frames {spec!r}: expected A:B (frame indices, B exclusive)") from None
-    return range(n)[slice(a, b)]
 
 
 class FrameSink:

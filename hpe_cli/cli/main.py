@@ -18,6 +18,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "hpe_cli.cli.evaluate",
         "Compare poses with ground truth (errors, recall, NYU curve).",
     ),
+    "export": (
+        "hpe_cli.cli.export",
+        "Export a pose sequence to BVH (animation), CSV or JSON.",
+    ),
     "info": ("hpe_cli.cli.info", "Show what the tool sees in a capture."),
     "record": ("hpe_cli.cli.record", "Record depth from a Kinect v1 (libfreenect) into a capture."),
     "render": ("hpe_cli.cli.render", "Draw poses over a capture's depth (PNG folder or .mp4)."),

@@ -26,6 +26,13 @@ hand_opt = click.option(
     help="Which hand.",
 )
 force_opt = click.option("--force", is_flag=True, help="Overwrite an existing output.")
+frames_opt = click.option(
+    "--frames",
+    "frames",
+    default=None,
+    metavar="A:B",
+    help="Frames A to B-1 only (Python slice of frame indices; A: or :B allowed).",
+)
 fps_opt = click.option(
     "--fps",
     type=click.FloatRange(min=0, min_open=True),

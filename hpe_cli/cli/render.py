@@ -6,7 +6,7 @@ import logging
 
 import click
 
-from hpe_cli.cli.options import capture_options, force_opt, quiet_opt
+from hpe_cli.cli.options import capture_options, force_opt, frames_opt, quiet_opt
 
 log = logging.getLogger("hpe")
 
@@ -21,13 +21,7 @@ log = logging.getLogger("hpe")
     type=click.Path(),
     help="OUT.mp4 (mp4v video at the capture's fps) or a folder of 000000.png … .",
 )
-@click.option(
-    "--frames",
-    "frames",
-    default=None,
-    metavar="A:B",
-    help="Render frames A to B-1 only (Python slice; A: or :B allowed).",
-)
+@frames_opt
 @click.option(
     "--scale",
     type=click.FloatRange(0.25, 8.0),

@@ -193,3 +193,21 @@ def frame_status_names(f: Any) -> dict[int, str]:
         except (TypeError, ValueError):
             continue
     return out
+
+
+def parse_frames(spec: str | None, n: int) -> range:
+    """`A:B` (Python slice, B exclusive, either may be empty or negative) → frame indices."""
+    if spec is None:
+        return range(n)
+    parts = spec.split(":")
+    try:
+        if len(parts) == 1:
+            a = int(parts[0])
+            return range(n)[slice(a, a + 1 if a != -1 else None)]
+        if len(parts) != 2:
+            raise ValueError
+        a = int(parts[0]) if parts[0].strip() else None
+        b = int(parts[1]) if parts[1].strip() else None
+    except ValueError:
+        raise HpeError(f"--frames {spec!r}: expected A:B (frame indices, B exclusive)") from None
+    return range(n)[slice(a, b)]

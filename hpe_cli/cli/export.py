@@ -1,0 +1,95 @@
+"""`hpe export`: a pose sequence to BVH (animation), CSV or JSON."""
+
+from __future__ import annotations
+
+import logging
+
+import click
+
+from hpe_cli.cli.options import force_opt, frames_opt, quiet_opt
+
+log = logging.getLogger("hpe")
+
+
+@click.command("export", short_help="Export a pose sequence to BVH (animation), CSV or JSON.")
+@click.argument("poses", type=click.Path())
+@click.option(
+    "-o",
+    "--out",
+    required=True,
+    type=click.Path(),
+    help="OUT.bvh, OUT.csv or OUT.json (the suffix chooses the format).",
+)
+@frames_opt
+@click.option(
+    "--fps",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="BVH: resample onto this frame rate (default: the timestamps' own frames, or their "
+    "median rate when they are irregular).",
+)
+@click.option(
+    "--units",
+    type=click.Choice(["mm", "cm", "m"]),
+    default=None,
+    help="Length unit (default: cm for BVH, m for CSV and JSON).",
+)
+@click.option(
+    "--up",
+    type=click.Choice(["y", "z"]),
+    default=None,
+    help="BVH: the world's up axis, y (default; Blender, MotionBuilder) or z.",
+)
+@click.option(
+    "--names",
+    type=click.Choice(["default", "humanik"]),
+    default=None,
+    help="BVH joint names: default (wrist, thumb_cmc, …) or humanik (RightHand, "
+    "RightHandThumb1, … for MotionBuilder).",
+)
+@force_opt
+@quiet_opt
+def command(
+    poses: str,
+    out: str,
+    frames: str | None,
+    fps: float | None,
+    units: str | None,
+    up: str | None,
+    names: str | None,
+    force: bool,
+    quiet: bool,
+) -> None:
+    """Export pose sequence POSES (HDF5, formats/pose_sequence.md) to OUT.
+
+    BVH (formats/bvh.md): a wrist root with position and rotation, 3 rotation channels per
+    joint, End Sites at the fingertips, OFFSETs from the calibrated bone lengths (the
+    `profile` attribute) and rotations from the hand model's angles and global pose, so it
+    needs a file tracked with a profile. Default cm and Y up: Blender's importer (Y up by
+    default) and MotionBuilder read it as is; in Blender import with Scale 0.01 for life size.
+    Frames without a pose hold the last one and are listed on stderr.
+
+    CSV and JSON (formats/export.md): /joints per frame in camera coordinates (x right,
+    y down, z forward) with frame, time and status; an unknown value is an empty cell (CSV)
+    or null (JSON).
+
+    OUT is written as OUT.partial and renamed when complete.
+    """
+    from hpe_cli.cli.main import setup_logging
+    from hpe_cli.export import export
+
+    setup_logging(quiet)
+    res = export(poses, out, frames=frames, fps=fps, units=units, up=up, names=names, force=force)
+    if res.fmt == "bvh" and res.frame_time:
+        how = "resampled to" if res.resampled else "at"
+        log.info(
+            "%s: %d frames %s %.6g fps (%s, %s up)",
+            out,
+            res.frames,
+            how,
+            1.0 / res.frame_time,
+            res.units,
+            (up or "y").upper(),
+        )
+    else:
+        log.info("%s: %d frames (%s)", out, res.frames, res.units)
