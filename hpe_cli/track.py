@@ -10,7 +10,9 @@ import numpy as np
 
 from hpe_cli.capture.base import Capture
 from hpe_cli.io.pose_file import FRAME_STATUS, PoseWriter
-from hpe_cli.model.hand_model import JOINT_NAMES, PARENTS, TIP_JOINTS
+from hpe_cli.model.hand_model import ANGLE_NAMES, JOINT_NAMES, PARENTS, TIP_JOINTS
+from hpe_cli.model.params import ModelParams
+from hpe_cli.model.profile import Profile
 from hpe_cli.pipeline.params import Params
 from hpe_cli.pipeline.tracker import FrameResult, Tracker
 
@@ -30,6 +32,16 @@ TRACK_SERIES = {
     "carpus_px": ((2,), "f4", np.nan),
     "candidates": ((MAX_CANDIDATES, 3), "f4", np.nan),
     "paths/offsets": ((5, 2), "i8", 0),
+}
+# Added when the model runs (a profile was given or calibrated from the capture).
+MODEL_SERIES = {
+    "joint_angles": ((20,), "f4", np.nan),
+    "global_position": ((3,), "f4", np.nan),
+    "global_rotation": ((4,), "f4", np.nan),
+    "fingers_measured": ((5,), "bool", False),
+    "alignment_case": ((5,), "u1", 0),
+    "icp_fitness": ((), "f4", np.nan),
+    "icp_rmse": ((), "f4", np.nan),
 }
 
 
@@ -65,6 +77,45 @@ def record_of(res: FrameResult, timestamp: float, writer: PoseWriter) -> dict:
     return rec
 
 
+def model_record(mf) -> dict:
+    """The model's part of a frame record (hpe_cli.model.tracking.ModelFrame)."""
+    rec = {"frame_status": FRAME_STATUS[mf.status]}
+    if mf.rotation is None:
+        return rec
+    rec.update(
+        joints=mf.joints,
+        joint_angles=mf.angles,
+        global_position=mf.position,
+        global_rotation=mf.quaternion,
+        fingers_measured=mf.measured,
+        alignment_case=mf.cases,
+        icp_fitness=mf.icp_fitness,
+        icp_rmse=mf.icp_rmse_m,
+    )
+    return rec
+
+
+def auto_profile(
+    cap: Capture, params: Params, model_params: ModelParams, hand: str, quiet: bool
+) -> Profile | None:
+    """Calibrate on the capture's own best frames (as `calibrate` does); None if none
+    qualifies."""
+    from hpe_cli.calibrate import calibrate_capture, summary_lines
+    from hpe_cli.errors import HpeError
+
+    log.info("no --profile: calibrating on the capture's best frames (a first pass)")
+    try:
+        profile, used, _ = calibrate_capture(
+            cap, params, model_params, hand, name="auto", quiet=quiet
+        )
+    except HpeError as e:
+        log.warning("%s; tracking fingertips only", str(e).split("; ")[0])
+        return None
+    for line in summary_lines(profile, used):
+        log.info("%s", line)
+    return profile
+
+
 def run_track(
     cap: Capture,
     out: Path,
@@ -73,10 +124,30 @@ def run_track(
     hints: dict[int, tuple[float, float, float]] | None = None,
     force: bool = False,
     quiet: bool = False,
+    profile: Profile | None = None,
+    model_params: ModelParams | None = None,
+    model: bool = True,
 ) -> dict:
-    """Track every frame of `cap` into `out`; returns a summary (frames, with hand, tips)."""
+    """Track every frame of `cap` into `out`; returns a summary (frames, with hand, tips).
+
+    With `model` the hand model runs from `profile`, or from a profile calibrated on the
+    capture itself when `profile` is None; without one the output holds fingertips only.
+    """
     from hpe_cli.cli.progress import Progress
 
+    model_params = model_params or ModelParams()
+    profile_source = "file" if profile is not None else None
+    if model and profile is None:
+        profile = auto_profile(cap, params, model_params, hand, quiet)
+        profile_source = "calibrated from the capture" if profile is not None else None
+    if profile is not None and profile.hand != hand:
+        log.warning(
+            "the profile is of a %s hand, not %s: tracking a %s hand",
+            profile.hand,
+            hand,
+            profile.hand,
+        )
+        hand = profile.hand
     tracker = Tracker(cap.camera, params, hand)
     attrs = {
         "kind": "estimate",
@@ -85,14 +156,32 @@ def run_track(
         "camera": cap.camera.to_dict(),
         "hand": hand,
         "params": params.to_dict(),
+        "model": "hand model" if profile is not None else "fingertips only",
     }
     static = {"joint_names": np.array(JOINT_NAMES), "skeleton_parents": PARENTS.astype(np.int16)}
+    series = dict(TRACK_SERIES)
+    mtracker = None
+    if profile is not None and model:
+        from hpe_cli.model.tracking import ModelTracker
+
+        mtracker = ModelTracker(profile, model_params)
+        series.update(MODEL_SERIES)
+        attrs.update(
+            profile=profile.to_dict(),
+            profile_source=profile_source,
+            model_params=model_params.to_dict(),
+        )
+        static.update(
+            joint_angle_names=np.array(ANGLE_NAMES),
+            bone_lengths=profile.shape.bone_lengths().astype(np.float32),
+            finger_lengths=profile.shape.finger_lengths.astype(np.float32),
+        )
     n = len(cap)
     progress = Progress(n, quiet=quiet)
-    with_hand = tips_total = 0
+    with_hand = tips_total = reinit = 0
     t0 = time.monotonic()
     with PoseWriter(
-        out, TRACK_SERIES, static, attrs, force=force, ragged={"paths/points": ((3,), "f4")}
+        out, series, static, attrs, force=force, ragged={"paths/points": ((3,), "f4")}
     ) as w:
         try:
             for fr in cap:
@@ -101,7 +190,14 @@ def run_track(
                     res = FrameResult("no_hand")
                 else:
                     res = tracker.process(fr.depth_m, hint=hint, missing=fr.missing)
-                w.append(record_of(res, fr.timestamp_s, w))
+                rec = record_of(res, fr.timestamp_s, w)
+                if mtracker is not None:
+                    mf = mtracker.update(res, fr.timestamp_s)
+                    rec.update(model_record(mf))
+                    reinit += mf.status == "reinitialised"
+                elif res.found and model:
+                    rec["frame_status"] = FRAME_STATUS["fingertips_only"]
+                w.append(rec)
                 if res.found:
                     with_hand += 1
                     tips_total += int(np.isfinite(res.fingertips[:, 0]).sum())
@@ -112,5 +208,7 @@ def run_track(
         "frames": w.n,
         "with_hand": with_hand,
         "tips_per_frame": tips_total / with_hand if with_hand else 0.0,
+        "reinitialised": reinit,
+        "model": mtracker is not None,
         "seconds": time.monotonic() - t0,
     }

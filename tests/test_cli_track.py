@@ -20,7 +20,7 @@ def capture(tmp_path_factory):
 
 def test_track_writes_the_pose_sequence(capture, tmp_path):
     out = tmp_path / "poses.h5"
-    r = run("track", str(capture), "-o", str(out))
+    r = run("track", str(capture), "-o", str(out), "--no-model")
     assert r.returncode == 0, r.stderr
     assert "6 frames, 6 with a hand" in r.stderr
     with h5py.File(out) as f, h5py.File(capture / "ground_truth.h5") as gt:
@@ -61,7 +61,9 @@ def test_track_with_hand_positions(capture, tmp_path):
     assert r.returncode == 0, r.stderr
     with h5py.File(out) as f:
         st = f["frame_status"][:]
-        assert st[2] == 1 and (np.delete(st, 2) == 0).all()  # no position → no hand
+        assert st[2] == 1  # no position → no hand
+        # the model starts from the frame's own detection and starts again after the gap
+        assert st[0] == 3 and st[3] == 3 and (st[[1, 4, 5]] == 0).all()
 
 
 @pytest.mark.parametrize(

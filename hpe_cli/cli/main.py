@@ -14,6 +14,7 @@ from hpe_cli.errors import HpeError
 # name -> (module, one-line help); the module is imported only when the command runs,
 # so `hpe --help` and `hpe info` never pay for open3d or the synthetic renderer.
 COMMANDS: dict[str, tuple[str, str]] = {
+    "calibrate": ("hpe_cli.cli.calibrate", "Measure a user's hand into a calibration profile."),
     "evaluate": (
         "hpe_cli.cli.evaluate",
         "Compare poses with ground truth (errors, recall, NYU curve).",

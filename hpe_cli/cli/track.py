@@ -36,6 +36,25 @@ log = logging.getLogger("hpe")
     default=None,
     help="Rough hand positions from an external tracker: CSV frame,u,v[,z] or JSON.",
 )
+@click.option(
+    "--profile",
+    "profile_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Calibration profile (hpe calibrate); default: calibrate on the capture itself.",
+)
+@click.option(
+    "--model/--no-model",
+    default=True,
+    show_default=True,
+    help="Fit the 26-DoF hand model (--no-model: fingertips only, one pass).",
+)
+@click.option(
+    "--smoothing/--no-smoothing",
+    default=True,
+    show_default=True,
+    help="One-Euro filter on joint angles and global pose.",
+)
 @hand_opt
 @capture_options
 @force_opt
@@ -45,6 +64,9 @@ def command(
     output: str,
     params_path: str | None,
     hand_positions: str | None,
+    profile_path: str | None,
+    model: bool,
+    smoothing: bool,
     hand: str,
     camera_path: str | None,
     input_format: str,
@@ -53,32 +75,50 @@ def command(
     force: bool,
     quiet: bool,
 ) -> None:
-    """Find the hand, palm centre, carpus and fingertips in every frame of INPUT.
+    """Find the hand, palm centre, carpus and fingertips in every frame of INPUT, and fit
+    the hand model to them.
 
     Stages of the paper (§2.1–2.3): localisation, depth threshold, closing, distance
-    transform, PCA forearm cut, finger segmentation, geodesic fingertips, finger identity.
+    transform, PCA forearm cut, finger segmentation, geodesic fingertips, finger identity;
+    then (§2.6) palm ICP for the global pose and kinematic alignment of every finger.
     """
     from hpe_cli.capture import open_capture
     from hpe_cli.cli.main import setup_logging
     from hpe_cli.io.hand_positions import load_hand_positions
+    from hpe_cli.model.params import ModelParams
+    from hpe_cli.model.profile import load_profile
     from hpe_cli.pipeline.params import load_params
     from hpe_cli.track import run_track
 
     setup_logging(quiet)
     params = load_params(params_path)
     hints = load_hand_positions(hand_positions) if hand_positions else None
+    profile = load_profile(profile_path) if profile_path else None
+    model_params = ModelParams(smoothing=smoothing)
     out = Path(output)
     if out.exists() and not force:
         from hpe_cli.errors import HpeError
 
         raise HpeError(f"{out}: exists already (use --force to overwrite)")
     with open_capture(input_path, camera_path, input_format, fps, strict) as cap:
-        s = run_track(cap, out, params, hand, hints, force=force, quiet=quiet)
+        s = run_track(
+            cap,
+            out,
+            params,
+            hand,
+            hints,
+            force=force,
+            quiet=quiet,
+            profile=profile,
+            model_params=model_params,
+            model=model,
+        )
     log.info(
-        "%d frames, %d with a hand, %.2f tips per frame with a hand, %.1f fps → %s",
+        "%d frames, %d with a hand, %.2f tips per frame with a hand%s, %.1f fps → %s",
         s["frames"],
         s["with_hand"],
         s["tips_per_frame"],
+        f", model re-initialised {s['reinitialised']}×" if s["model"] else "",
         s["frames"] / max(s["seconds"], 1e-9),
         out,
     )

@@ -1,0 +1,90 @@
+"""`calibrate`: score the frames of a capture, average the best into a calibration profile."""
+
+from __future__ import annotations
+
+import logging
+
+from hpe_cli.capture.base import Capture
+from hpe_cli.errors import HpeError
+from hpe_cli.model.calibration import FrameCalibration, calibrate_frame, combine
+from hpe_cli.model.params import ModelParams
+from hpe_cli.model.profile import Profile
+from hpe_cli.pipeline.params import Params
+from hpe_cli.pipeline.tracker import Tracker
+
+log = logging.getLogger("hpe")
+
+NEEDS = (
+    "calibration needs a frame with the whole hand in view, palm toward the camera, all five "
+    "fingers stretched and spread apart"
+)
+
+
+def score_capture(
+    cap: Capture,
+    params: Params,
+    model_params: ModelParams,
+    hand: str,
+    frame: int | None = None,
+    quiet: bool = True,
+) -> list[FrameCalibration]:
+    """Run the per-frame pipeline over the capture (up to `frame` if given) and calibrate on
+    each frame; returns one FrameCalibration per frame."""
+    from hpe_cli.cli.progress import Progress
+
+    tracker = Tracker(cap.camera, params, hand)
+    n = len(cap) if frame is None else min(frame + 1, len(cap))
+    progress = Progress(n, quiet=quiet)
+    cals: list[FrameCalibration] = []
+    try:
+        for fr in cap:
+            if fr.index >= n:
+                break
+            res = tracker.process(fr.depth_m, missing=fr.missing)
+            if frame is None or fr.index == frame:
+                cals.append(calibrate_frame(res, cap.camera, hand, model_params, fr.index))
+            progress.update()
+    finally:
+        progress.close()
+    return cals
+
+
+def calibrate_capture(
+    cap: Capture,
+    params: Params,
+    model_params: ModelParams,
+    hand: str,
+    name: str = "user",
+    frame: int | None = None,
+    quiet: bool = True,
+) -> tuple[Profile, list[FrameCalibration], list[FrameCalibration]]:
+    """A profile from the capture: from frame `frame`, or from its best frames.
+
+    Returns (profile, frames used, all scored frames); HpeError saying what the user must do
+    when no frame qualifies.
+    """
+    if frame is not None and not 0 <= frame < len(cap):
+        raise HpeError(f"{cap.path}: --frame {frame} is outside 0…{len(cap) - 1}")
+    cals = score_capture(cap, params, model_params, hand, frame, quiet)
+    if not any(c.ok for c in cals):
+        if frame is not None:
+            why = cals[0].reason if cals else "not read"
+            raise HpeError(f"{cap.path}: frame {frame} cannot calibrate ({why}); {NEEDS}")
+        best = max(cals, key=lambda c: c.score) if cals else None
+        hint = f" (best frame {best.index}: {best.reason})" if best else ""
+        raise HpeError(f"{cap.path}: no frame qualifies for calibration{hint}; {NEEDS}")
+    profile, used = combine(cals, hand, model_params, name, cap.camera, str(cap.path))
+    return profile, used, cals
+
+
+def summary_lines(profile: Profile, used: list[FrameCalibration]) -> list[str]:
+    """Human-readable lines about a calibration, for stderr."""
+    fl = profile.shape.finger_lengths * 1000
+    spread = profile.quality.get("finger_length_spread_mm", {})
+    frames = ", ".join(f"{c.index} ({c.score:.2f})" for c in used)
+    names = ("thumb", "index", "middle", "ring", "little")
+    lengths = ", ".join(f"{n} {fl[i]:.0f}±{spread.get(n, 0):.0f}" for i, n in enumerate(names))
+    return [f"calibrated on frames {frames}", f"finger lengths (mm): {lengths}"]
+
+
+__all__ = ["NEEDS", "calibrate_capture", "score_capture", "summary_lines"]

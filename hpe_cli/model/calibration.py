@@ -1,0 +1,299 @@
+"""Model calibration (§2.5): MCP joints from convexity defects, finger lengths, initial pose.
+
+One frame gives a `FrameCalibration` (with a score in 0…1 and, if it does not qualify, the
+reason); `combine` averages the best frames into a `Profile`. All positions are metres in
+camera coordinates unless the name says `_hand` (the hand frame of `HandShape`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hpe_cli.capture.camera import Camera
+from hpe_cli.model.global_pose import frame_from_axes, palm_points
+from hpe_cli.model.hand_model import FINGERS, PHALANX_TABLE_MM, HandShape, phalanx_lengths
+from hpe_cli.model.params import ModelParams
+from hpe_cli.model.profile import Profile
+
+# Proximal phalanx / (PP + MP + DP) for index…little, and PP / (PP + DP) for the thumb.
+_PP_RATIO = np.concatenate(
+    [
+        [PHALANX_TABLE_MM[0, 1] / (PHALANX_TABLE_MM[0, 1] + PHALANX_TABLE_MM[0, 3])],
+        PHALANX_TABLE_MM[1:, 1] / PHALANX_TABLE_MM[1:, 1:].sum(axis=1),
+    ]
+)
+
+
+@dataclass
+class Defect:
+    """Deepest points of the finger-gap convexity defects, pixels (u, v), and depths (m)."""
+
+    webs_px: np.ndarray  # (4, 2): thumb|index, index|middle, middle|ring, ring|little
+    depth_m: np.ndarray  # (4,)
+    hull_px: np.ndarray  # (H, 2) the convex hull, for drawing
+
+
+@dataclass
+class FrameCalibration:
+    """What one frame says about the hand; `ok` if it qualifies for a profile."""
+
+    index: int
+    ok: bool
+    score: float
+    reason: str = ""
+    mcps: np.ndarray = field(default_factory=lambda: np.full((5, 3), np.nan))
+    tips: np.ndarray = field(default_factory=lambda: np.full((5, 3), np.nan))
+    finger_lengths: np.ndarray = field(default_factory=lambda: np.full(5, np.nan))
+    rotation: np.ndarray | None = None
+    position: np.ndarray | None = None  # the wrist (hand-frame origin)
+    palm_center: np.ndarray | None = None
+    palm_radius_m: float = float("nan")
+    defects: Defect | None = None
+
+
+def find_defects(
+    mask: np.ndarray,
+    roi_origin: tuple[int, int],
+    tips_px: np.ndarray,
+    px_per_m: float,
+    params: ModelParams,
+) -> Defect | None:
+    """The paper's convexity defects of the hand contour, one per gap between adjacent
+    fingers: the deepest defect whose two hull ends lie nearest those two fingertips."""
+    import cv2
+
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return None
+    cnt = max(contours, key=cv2.contourArea)
+    hull = cv2.convexHull(cnt, returnPoints=False)
+    if hull is None or len(hull) < 4:
+        return None
+    try:
+        defects = cv2.convexityDefects(cnt, hull)
+    except cv2.error:
+        return None
+    if defects is None:
+        return None
+    defects = defects.reshape(-1, 4)
+    off = np.asarray(roi_origin, dtype=np.float64)
+    ends = cnt[defects[:, :3], 0].astype(np.float64) + off  # (D, 3, 2): start, end, far
+    depth_m = defects[:, 3] / 256.0 / px_per_m
+    near = np.linalg.norm(ends[:, :2, None, :] - tips_px[None, None], axis=-1).argmin(axis=-1)
+    gap = np.where(np.abs(near[:, 0] - near[:, 1]) == 1, near.min(axis=1), -1)
+    gap[depth_m < params.min_defect_depth_m] = -1
+    webs = np.full((4, 2), np.nan)
+    wd = np.zeros(4)
+    for g in range(4):
+        hit = np.flatnonzero(gap == g)
+        if hit.size:
+            k = hit[np.argmax(depth_m[hit])]
+            webs[g], wd[g] = ends[k, 2], depth_m[k]
+    if np.isnan(webs).any():
+        return None
+    return Defect(webs, wd, cnt[hull.reshape(-1), 0].astype(np.float64) + off)
+
+
+def _surface_depth(depth: np.ndarray, mask: np.ndarray, uv: np.ndarray, r_px: float) -> float:
+    """Median hand depth (m) within r_px of pixel uv (ROI coordinates)."""
+    h, w = depth.shape
+    u, v = int(round(uv[0])), int(round(uv[1]))
+    r = max(int(round(r_px)), 1)
+    win = depth[max(v - r, 0) : min(v + r + 1, h), max(u - r, 0) : min(u + r + 1, w)]
+    m = mask[max(v - r, 0) : min(v + r + 1, h), max(u - r, 0) : min(u + r + 1, w)] & (win > 0)
+    return float(np.median(win[m])) if m.any() else float("nan")
+
+
+def _push(p: np.ndarray, offset_m: float) -> np.ndarray:
+    return p * (1.0 + offset_m / np.linalg.norm(p, axis=-1, keepdims=True))
+
+
+def calibrate_frame(
+    res, camera: Camera, hand: str, params: ModelParams, index: int = 0
+) -> FrameCalibration:
+    """Calibrate on one pipeline result (hpe_cli.pipeline.tracker.FrameResult)."""
+    if res.pre is None or res.seg is None:
+        return FrameCalibration(index, False, 0.0, "no hand")
+    tips = res.fingertips
+    n_tips = int(np.isfinite(tips[:, 0]).sum())
+    if n_tips < 5 or res.identity is None or not res.identity.confident:
+        return FrameCalibration(index, False, 0.1 * n_tips / 5, f"{n_tips} of 5 fingers found")
+    pre = res.pre
+    px_per_m = camera.fx / pre.palm_surface[2]
+    tips_px = camera.project(tips)
+    d = find_defects(pre.mask, pre.roi[:2], tips_px, px_per_m, params)
+    if d is None:
+        return FrameCalibration(index, False, 0.5, "fingers not spread (no gap between two)")
+    w = d.webs_px
+    mcp_px = np.empty((5, 2))
+    mcp_px[2] = 0.5 * (w[1] + w[2])
+    mcp_px[3] = 0.5 * (w[2] + w[3])
+    # the thumb|index defect runs deep toward the thumb's base: the index MCP is set by the
+    # spacing of its neighbours instead (the paper's index correction), likewise the little
+    mcp_px[1] = w[1] + 0.5 * (w[1] - w[2])
+    mcp_px[4] = w[3] + 0.5 * (w[3] - w[2])
+    # 3D: hand depth around each MCP pixel, pushed to the joint centres
+    u0, v0 = pre.roi[:2]
+    r_px = 0.01 * px_per_m
+    z = np.array([_surface_depth(pre.depth, pre.mask, p - (u0, v0), r_px) for p in mcp_px[1:]])
+    if np.isnan(z).any():
+        return FrameCalibration(index, False, 0.5, "no depth at the knuckles")
+    mcps = np.full((5, 3), np.nan)
+    mcps[1:] = _push(camera.unproject(mcp_px[1:, 0], mcp_px[1:, 1], z), params.joint_depth_offset_m)
+    # the web lies distal of the MCP: finger length L = d / (1 − k·PP/L)
+    k = params.web_offset_ratio * _PP_RATIO
+    chord = tips - mcps
+    dist = np.linalg.norm(chord, axis=1)
+    fl = dist / (1.0 - k)
+    dirs = chord / dist[:, None]
+    mcps[1:] -= dirs[1:] * (fl[1:] - dist[1:])[:, None]
+    # thumb MCP: where the stretched thumb's axis (the line through its tip joint and its
+    # centred path 3 cm down from the tip) enters the palm: the sphere of the palm radius
+    # around the palm centre (the thenar eminence ends at the thumb's MCP)
+    tpath = res.paths[0]
+    if tpath is None or len(tpath) < 3:
+        return FrameCalibration(index, False, 0.5, "no thumb path")
+    tpath = _push(tpath, params.finger_axis_offset_m)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tpath, axis=0), axis=1))])
+    back = tpath[min(int(np.searchsorted(arc, 0.03)), len(tpath) - 1)]
+    axis = (back - tips[0]) / max(np.linalg.norm(back - tips[0]), 1e-9)
+    rel = tips[0] - pre.palm_center
+    b = float(rel @ axis)
+    disc = b * b - (float(rel @ rel) - (params.thumb_mcp_palm_ratio * pre.palm_radius_m) ** 2)
+    if disc < 0:
+        return FrameCalibration(index, False, 0.5, "thumb does not point at the palm")
+    mcps[0] = tips[0] + axis * (-b - np.sqrt(disc))
+    fl[0] = np.linalg.norm(tips[0] - mcps[0])
+    if not np.isfinite(fl).all():
+        return FrameCalibration(index, False, 0.5, "no depth at the thumb web")
+    # stretched: each finger's path is nearly straight from the MCP to the tip
+    straight = np.ones(5)
+    for f in range(5):
+        p = res.paths[f]
+        if p is None or len(p) < 3:
+            continue
+        near = np.linalg.norm(p - mcps[f], axis=1)
+        seg = p[: int(np.argmin(near)) + 1]
+        arc = np.linalg.norm(np.diff(seg, axis=0), axis=1).sum()
+        if arc > 1e-6:
+            straight[f] = np.linalg.norm(seg[0] - seg[-1]) / arc
+    if (fl < params.min_finger_length_m).any() or (fl > params.max_finger_length_m).any():
+        f = int(np.argmax((fl < params.min_finger_length_m) | (fl > params.max_finger_length_m)))
+        return FrameCalibration(
+            index, False, 0.5, f"{FINGERS[f]} length {fl[f] * 1000:.0f} mm is implausible"
+        )
+    bent = straight < params.min_straightness
+    # initial pose: direction carpus → palm, up = palm normal toward the back of the hand
+    rot = frame_from_axes(pre.palm_center - pre.carpus, -res.seg.palm_normal)
+    x_thumb = (tips[0] - pre.palm_center) @ rot[:, 0]
+    if (x_thumb > 0) == (hand == "right"):
+        rot = frame_from_axes(pre.palm_center - pre.carpus, res.seg.palm_normal)
+    gap = np.minimum(d.depth_m / 0.03, 1.0).mean()
+    score = float(0.5 + 0.25 * gap + 0.25 * np.clip((straight.min() - 0.8) / 0.2, 0, 1))
+    out = FrameCalibration(
+        index,
+        not bent.any(),
+        score,
+        "" if not bent.any() else f"{FINGERS[int(np.argmax(bent))]} is bent",
+        mcps,
+        tips.copy(),
+        fl,
+        rot,
+        pre.carpus.copy(),
+        pre.palm_center.copy(),
+        pre.palm_radius_m,
+        d,
+    )
+    out.palm = palm_points(res)  # type: ignore[attr-defined]
+    return out
+
+
+def _min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation that takes unit vector a to unit vector b."""
+    v = np.cross(a, b)
+    c = float(a @ b)
+    if np.linalg.norm(v) < 1e-9:
+        return np.eye(3) if c > 0 else -np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1.0 + c)
+
+
+def shape_from_calibrations(cals: list[FrameCalibration], hand: str) -> HandShape:
+    """Average frames into a hand shape (right-hand frame): medians of lengths and roots."""
+    m = np.diag([-1.0, 1.0, 1.0]) if hand == "left" else np.eye(3)
+    fl = np.median([c.finger_lengths for c in cals], axis=0)
+    bones = phalanx_lengths(fl)
+    mcp_h = np.median([(c.mcps - c.position) @ c.rotation for c in cals], axis=0) @ m
+    tip_h = np.median([(c.tips - c.position) @ c.rotation for c in cals], axis=0) @ m
+    pc_h = np.median([(c.palm_center - c.position) @ c.rotation for c in cals], axis=0) @ m
+    default = HandShape.default(scale=float(fl[2] / HandShape.default().finger_lengths[2]))
+    roots = mcp_h.copy()
+    frames = default.base_frames.copy()
+    for f in range(5):
+        y = tip_h[f] - mcp_h[f]
+        y /= np.linalg.norm(y)
+        frames[f] = _min_rotation(default.base_frames[f][:, 1], y) @ default.base_frames[f]
+    # the thumb's root is its CMC, one metacarpal behind the MCP along the stretched thumb
+    roots[0] = mcp_h[0] - frames[0][:, 1] * bones[0, 0]
+    palm_r = float(np.median([c.palm_radius_m for c in cals]))
+    shape = HandShape(
+        roots, frames, bones, default.radii, pc_h, default.palm_thickness, hand, {"palm_r": palm_r}
+    )
+    return shape
+
+
+def combine(
+    cals: list[FrameCalibration],
+    hand: str,
+    params: ModelParams,
+    name: str = "user",
+    camera: Camera | None = None,
+    source: str = "",
+) -> tuple[Profile, list[FrameCalibration]]:
+    """The best qualifying frames (score within the margin of the best, at most
+    max_calibration_frames) averaged into a profile; returns the profile and those frames."""
+    good = sorted((c for c in cals if c.ok), key=lambda c: -c.score)
+    if not good:
+        raise ValueError("no frame qualifies")
+    best = good[0].score
+    used = [c for c in good if c.score >= best - params.calibration_score_margin]
+    used = sorted(used[: params.max_calibration_frames], key=lambda c: c.index)
+    shape = shape_from_calibrations(used, hand)
+    lengths = np.array([c.finger_lengths for c in used])
+    from scipy.spatial.transform import Rotation
+
+    first = used[0]
+    q = Rotation.from_matrix(first.rotation).as_quat()[[3, 0, 1, 2]]
+    quality = {
+        "frames_scored": len(cals),
+        "frames_qualified": len(good),
+        "scores": {str(c.index): round(c.score, 3) for c in used},
+        "finger_length_spread_mm": {
+            f: round(float(lengths[:, i].std() * 1000), 2) for i, f in enumerate(FINGERS)
+        },
+        "palm_radius_m": round(float(shape.extra["palm_r"]), 5),
+    }
+    prof = Profile(
+        shape,
+        name=name,
+        camera=camera.to_dict() if camera is not None else None,
+        source={"path": source, "frames": [int(c.index) for c in used], "method": "hpe calibrate"},
+        quality=quality,
+        initial_pose={
+            "position_m": [round(float(x), 6) for x in first.position],
+            "rotation_wxyz": [round(float(x), 6) for x in q],
+        },
+    )
+    return prof, used
+
+
+__all__ = [
+    "Defect",
+    "FrameCalibration",
+    "calibrate_frame",
+    "combine",
+    "find_defects",
+    "shape_from_calibrations",
+]

@@ -1,0 +1,171 @@
+"""Global pose (§2.6): the hand frame from the frame's own detection, and from the previous
+frame by ICP of the rigid palm.
+
+A pose is (rotation (3, 3) hand frame → camera, position (3,) of the wrist, metres). The
+palm template is a set of palm points in the hand frame; each frame's palm points are
+registered onto the template moved by the previous pose (open3d point-to-point ICP), so the
+pose follows the palm without drifting away from the template.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hpe_cli.model.params import ModelParams
+
+
+def frame_from_axes(direction: np.ndarray, up: np.ndarray, keep: str = "z") -> np.ndarray:
+    """Rotation with y along `direction` (carpus → palm) and z along `up` (the palm normal);
+    the axis named by `keep` is exact and the other is made orthogonal to it."""
+    z = np.asarray(up, dtype=np.float64)
+    y = np.asarray(direction, dtype=np.float64)
+    if keep == "z":
+        z = z / np.linalg.norm(z)
+        y = y - z * (y @ z)
+        y = y / np.linalg.norm(y)
+    else:
+        y = y / np.linalg.norm(y)
+        z = z - y * (z @ y)
+        z = z / np.linalg.norm(z)
+    return np.stack([np.cross(y, z), y, z], axis=1)
+
+
+def palm_points(res, max_points: int | None = None) -> np.ndarray:
+    """The frame's palm points (M, 3) m: hand points outside every finger cluster, within the
+    palm circle's radius of the palm centre (the rigid part of the hand)."""
+    seg, pre = res.seg, res.pre
+    pts = seg.points[seg.cluster < 0]
+    near = np.linalg.norm(pts - pre.palm_surface, axis=1) <= 1.1 * pre.palm_radius_m
+    pts = pts[near]
+    if max_points is not None and len(pts) > max_points:
+        pts = pts[np.linspace(0, len(pts) - 1, max_points).astype(np.int64)]
+    return pts
+
+
+def palm_points_near(
+    res,
+    centre: np.ndarray,
+    normal: np.ndarray,
+    radius_m: float,
+    band_m: float,
+    max_points: int | None = None,
+) -> np.ndarray:
+    """Palm points (M, 3) m around a predicted palm: outside every finger cluster, within
+    `radius_m` of `centre` across the palm and within `band_m` of its plane (so that fingers
+    folded in front of the palm are left out)."""
+    seg = res.seg
+    pts = seg.points[seg.cluster < 0]
+    rel = pts - centre
+    h = rel @ normal
+    across = np.linalg.norm(rel - h[:, None] * normal, axis=1)
+    pts = pts[(across <= radius_m) & (np.abs(h) <= band_m)]
+    if max_points is not None and len(pts) > max_points:
+        pts = pts[np.linspace(0, len(pts) - 1, max_points).astype(np.int64)]
+    return pts
+
+
+def detected_pose(
+    res, hand: str, shape, prev_rotation: np.ndarray | None = None, min_fingers: int = 3
+):
+    """The paper's initial pose from one frame: y = carpus → palm, z = palm normal toward the
+    back of the hand (its sign from the thumb's side when the thumb is seen, else the
+    previous pose, else the palm facing the camera). Position from the palm centre.
+
+    With fewer than `min_fingers` fingertips the palm circle drifts onto the folded fingers,
+    so y comes from the forearm's axis (the PCA direction of §2.1) instead."""
+    pre, seg = res.pre, res.seg
+    d = pre.palm_center - pre.carpus
+    keep = "z"
+    if np.isfinite(res.fingertips[:, 0]).sum() < min_fingers:
+        # the image-plane forearm axis, toward the hand (square pixels assumed); the palm
+        # normal is then measured on folded fingers and only fixes the tilt about y
+        d = np.array([-pre.forearm_dir[0], -pre.forearm_dir[1], 0.0])
+        keep = "y"
+    rot = frame_from_axes(d, -seg.palm_normal, keep)
+    thumb = res.fingertips[0]
+    n_tips = int(np.isfinite(res.fingertips[:, 0]).sum())
+    trust_thumb = np.isfinite(thumb).all() and (prev_rotation is None or n_tips >= 4)
+    if trust_thumb:
+        x_thumb = (thumb - pre.palm_center) @ rot[:, 0]
+        if (x_thumb > 0) == (hand == "right"):
+            rot = frame_from_axes(d, seg.palm_normal, keep)
+    elif prev_rotation is not None and rot[:, 2] @ prev_rotation[:, 2] < 0:
+        rot = frame_from_axes(d, seg.palm_normal, keep)
+    position = pre.palm_center - rot @ (shape.mirror @ shape.palm_center)
+    return rot, position
+
+
+@dataclass
+class IcpResult:
+    rotation: np.ndarray
+    position: np.ndarray
+    fitness: float
+    rmse_m: float
+    ok: bool
+    reason: str = ""
+
+
+def template_normals(template_hand: np.ndarray, radius_m: float = 0.015) -> np.ndarray:
+    """Unit surface normals (M, 3) of a palm template (hand frame), for point-to-plane ICP."""
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(template_hand))
+    pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=radius_m, max_nn=24))
+    return np.asarray(pc.normals)
+
+
+def register(
+    template_hand: np.ndarray,
+    points: np.ndarray,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    params: ModelParams,
+    normals_hand: np.ndarray | None = None,
+) -> IcpResult:
+    """ICP of the frame's palm `points` (camera, m) onto the template (hand frame, m) posed
+    by (rotation, position), point to plane (on a smooth palm point-to-point ICP crawls).
+    Returns the updated pose and the fit figures."""
+    import open3d as o3d
+
+    reg = o3d.pipelines.registration
+    if normals_hand is None:
+        normals_hand = template_normals(template_hand)
+    vec = o3d.utility.Vector3dVector
+    tgt = o3d.geometry.PointCloud(vec(template_hand @ rotation.T + position))
+    tgt.normals = vec(normals_hand @ rotation.T)
+    src = o3d.geometry.PointCloud(vec(np.asarray(points, np.float64)))
+    r = reg.registration_icp(
+        src,
+        tgt,
+        params.icp_max_distance_m,
+        np.eye(4),
+        reg.TransformationEstimationPointToPlane(),
+        reg.ICPConvergenceCriteria(relative_fitness=1e-6, relative_rmse=1e-6, max_iteration=30),
+    )
+    t = np.asarray(r.transformation)
+    # the transform moves the frame onto the template: the hand moved by its inverse
+    inv_r = t[:3, :3].T
+    inv_t = -inv_r @ t[:3, 3]
+    new_rot = inv_r @ rotation
+    new_pos = inv_r @ position + inv_t
+    ok = r.fitness >= params.icp_min_fitness and r.inlier_rmse <= params.icp_max_rmse_m
+    reason = "" if ok else f"ICP fitness {r.fitness:.2f}, rmse {r.inlier_rmse * 1000:.1f} mm"
+    return IcpResult(new_rot, new_pos, float(r.fitness), float(r.inlier_rmse), ok, reason)
+
+
+def rotation_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle (degrees) of the rotation between two rotation matrices."""
+    c = (np.trace(a.T @ b) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
+__all__ = [
+    "IcpResult",
+    "detected_pose",
+    "frame_from_axes",
+    "palm_points",
+    "register",
+    "rotation_angle_deg",
+]

@@ -1,0 +1,49 @@
+"""Parameters of the model stages (calibration, global pose, alignment, smoothing).
+
+Every value is physical (metres, degrees, hertz, counts) and independent of the renderer.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    # calibration (§2.5)
+    min_defect_depth_m: float = 0.012  # a finger gap's convexity defect is at least this deep
+    thumb_mcp_palm_ratio: float = 1.25  # thumb MCP: this × inscribed palm radius from its centre
+    web_offset_ratio: float = 0.3  # finger web lies this × proximal phalanx distal of the MCP
+    joint_depth_offset_m: float = 0.012  # visible palm surface → MCP joint centres
+    finger_axis_offset_m: float = 0.005  # visible finger surface → bone axis (≈ 2r/π)
+    min_straightness: float = 0.93  # chord / arc of a stretched finger's path
+    min_finger_length_m: float = 0.035  # a calibrated finger is at least this long …
+    max_finger_length_m: float = 0.13  # … and at most this
+    max_calibration_frames: int = 5  # frames averaged into one profile
+    calibration_score_margin: float = 0.1  # frames within this of the best score are used
+    # global pose (§2.6)
+    icp_max_distance_m: float = 0.012  # correspondence distance of the palm ICP
+    icp_min_fitness: float = 0.6  # fraction of palm points with a partner
+    icp_max_rmse_m: float = 0.006  # residual above this → re-initialise
+    max_palm_disagreement_m: float = 0.06  # ICP palm centre vs detected palm centre
+    detection_gain: float = 0.3  # per frame, pull of the detected turn about the palm normal
+    palm_band_m: float = 0.01  # palm points lie within this of the palm's surfaces
+    min_palm_points: int = 40  # fewer palm points than this: no ICP
+    min_fingers_for_detection: int = 3  # fewer tips: the detected pose is not trusted
+    palm_template_points: int = 600  # palm points kept for ICP
+    # alignment
+    relax_frames: int = 4  # an unmeasured finger relaxes to rest over about this many frames
+    max_reach_excess_m: float = 0.02  # a tip farther than chain length + this is not its finger
+    # smoothing (One-Euro filter, Casiez et al. 2012)
+    smoothing: bool = True
+    smooth_min_cutoff_hz: float = 2.0
+    smooth_beta_angle: float = 0.5  # cutoff increase per rad/s of joint-angle speed
+    smooth_beta_position: float = 8.0  # cutoff increase per m/s of hand speed
+    smooth_d_cutoff_hz: float = 1.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
