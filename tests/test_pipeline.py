@@ -20,15 +20,13 @@ CASES = [  # seed, distance (m), scale, hand
         0.65,
         0.85,
         "left",
-        marks=pytest.mark.xfail(strict=True, reason="known: palm circle jumps to the finger bases"),
+        marks=pytest.mark.xfail(
+            strict=True,
+            reason="known: with the sensor's widened finger bases the inscribed palm circle "
+            "sits at the knuckles in one frame (palm centre 47 mm off; tips are fine)",
+        ),
     ),
-    pytest.param(
-        103,
-        0.8,
-        1.15,
-        "right",
-        marks=pytest.mark.xfail(strict=True, reason="known: two fingers merge into one cluster"),
-    ),
+    (103, 0.8, 1.15, "right"),  # two touching fingers: one cluster, split by its second tip
     (104, 0.6, 1.0, "left"),
     (105, 0.7, 0.95, "right"),
 ]
@@ -106,10 +104,6 @@ def test_the_nearer_of_two_hands_is_taken():
     assert np.linalg.norm(r.pre.palm_center - fr.truth["palm_center"]) < 0.015
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known: with the fingers cut by the border the palm circle lands on the forearm",
-)
 def test_hand_at_the_image_border():
     parsed = parse_script("[[key]]\nt = 0\nmove = [0.26, 0.0, 0.0]\n[[key]]\nt = 0.1\n", "x")
     fr = _frames(parsed, 1, 3, 0.6, 1.0, "right")[0]
@@ -123,7 +117,6 @@ def test_hand_at_the_image_border():
     assert np.all(err[vis & np.isfinite(err)] < 0.02)
 
 
-@pytest.mark.xfail(strict=True, reason="known: the knuckles of a fist are taken for fingertips")
 def test_fist_has_no_fingertips_but_a_palm():
     parsed = parse_script('[[key]]\nt = 0\npose = "fist"\n[[key]]\nt = 0.1\npose = "fist"\n', "x")
     fr = _frames(parsed, 1, 2, 0.6, 1.0, "right")[0]

@@ -23,12 +23,14 @@ TYPICAL_ANGLE_DEG = np.array([62.0, 22.0, 4.0, -12.0, -30.0])
 class Identity:
     """`slot` (5,): index of the candidate tip of each finger (thumb…little), −1 if none;
     `angles_deg` (K,) of the candidates; `thumb_side` +1 if the thumb is on the lateral axis's
-    side, −1 otherwise; `confident` when the thumb was recognised by its gap."""
+    side, −1 otherwise; `confident` when the thumb was recognised by its gap; `flip` when the
+    gaps put the thumb on the other side but a change was not allowed yet."""
 
     slot: np.ndarray
     angles_deg: np.ndarray
     thumb_side: float
     confident: bool
+    flip: bool = False
 
 
 def tip_angles(tips: np.ndarray, palm: np.ndarray, carpus: np.ndarray, normal: np.ndarray):
@@ -50,8 +52,12 @@ def identify(
     params: Params,
     prev_thumb_side: float | None = None,
     prev_angles_deg: np.ndarray | None = None,
+    allow_flip: bool = True,
 ) -> Identity:
-    """Assign candidate tips (K, 3) to finger slots; a finger not found stays empty."""
+    """Assign candidate tips (K, 3) to finger slots; a finger not found stays empty.
+
+    Without `allow_flip` the thumb stays on `prev_thumb_side`; `flip` in the result then says
+    that this frame's gaps put it on the other side."""
     from scipy.optimize import linear_sum_assignment
 
     slot = np.full(5, -1, dtype=np.int64)
@@ -60,7 +66,7 @@ def identify(
         side = prev_thumb_side if prev_thumb_side is not None else _default_side(hand)
         return Identity(slot, np.zeros(0), side, False)
     ang = tip_angles(tips, palm, carpus, normal)
-    side, confident = None, False
+    side, confident, flip = None, False, False
     if k >= 4:
         # the thumb is the tip at one end of the angular order with the widest gap
         order = np.argsort(ang)
@@ -69,15 +75,20 @@ def identify(
         inner = np.diff(a)[1:-1].max() if k > 3 else 0.0
         big, small = max(gap_lo, gap_hi), min(gap_lo, gap_hi)
         new_side = 1.0 if gap_hi > gap_lo else -1.0
-        # a change of side against the previous frames needs a clear margin (hysteresis)
-        margin = 1.0 if prev_thumb_side in (None, new_side) else 2.0
-        if big >= params.thumb_min_gap_deg and big > inner and big >= margin * small:
+        # a change of side against the previous frames needs all five tips and a clear
+        # margin (hysteresis): with a finger missing, the little finger's gap can look widest
+        same = prev_thumb_side in (None, new_side)
+        margin = 1.0 if same else 2.0
+        clear = big >= params.thumb_min_gap_deg and big > inner and big >= margin * small
+        if clear and not same and k == 5 and not allow_flip:
+            flip = True  # evidence for the other side, not yet persistent enough
+        elif clear and (same or k == 5):
             side = new_side
             confident = True
             if k == 5:
                 seq = order[::-1] if side > 0 else order
                 slot[:] = seq
-                return Identity(slot, ang, side, True)
+                return Identity(slot, ang, side, True, flip)
     if side is None:
         side = prev_thumb_side if prev_thumb_side is not None else _default_side(hand)
     expected = side * TYPICAL_ANGLE_DEG
@@ -87,7 +98,7 @@ def identify(
     rows, cols = linear_sum_assignment(cost)
     gate = cost[rows, cols] <= 35.0
     slot[cols[gate]] = rows[gate]
-    return Identity(slot, ang, side, confident)
+    return Identity(slot, ang, side, confident, flip)
 
 
 def _default_side(hand: str) -> float:

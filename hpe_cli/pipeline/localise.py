@@ -1,4 +1,11 @@
-"""Hand localisation: the nearest object of hand size, or a search near a given position."""
+"""Hand localisation: the nearest object of hand size, or a search near a given position.
+
+The blob found is usually a hand with part of its arm. Where the arm leaves the blob — at the
+image border, at the edge of the search window, or where the surface goes on deeper than the
+depth band — the blob is cut; a hand's outline ends in depth jumps instead. The widest cut is
+the arm (a finger cut by the border is narrower than a wrist), and the hand is the blob's end
+farthest from it.
+"""
 
 from __future__ import annotations
 
@@ -14,13 +21,20 @@ _STEP = 4  # the search runs on every 4th pixel (160×120 for a Kinect frame)
 
 @dataclass
 class HandLocation:
-    """Rough hand position: pixel (u, v), median depth z and nearest depth z_near (m)."""
+    """Rough hand position: pixel (u, v), median depth z and nearest depth z_near (m).
+
+    `arm_px` (u, v): the middle of the widest cut where the arm leaves the blob, None when
+    there is none; `free_px` (u, v): the blob point farthest from it (a fingertip or the
+    knuckles), None without an arm cut.
+    """
 
     u: float
     v: float
     z: float
     z_near: float
     source: str  # "search", "tracked" or "hint"
+    arm_px: np.ndarray | None = None
+    free_px: np.ndarray | None = None
 
 
 def localise(
@@ -36,6 +50,7 @@ def localise(
 
     d = depth_m[::_STEP, ::_STEP]
     valid = (d > params.min_depth_m) & (d < params.max_depth_m)
+    window = None
     if near is not None:
         u, v, z = near
         if not np.isfinite(z) or z <= 0:
@@ -53,26 +68,122 @@ def localise(
             return None
         z0 = float(d[valid].min())
         band = valid & (d < z0 + params.hand_depth_band_m)
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(band.astype(np.uint8), 8)
+        n, labels = cv2.connectedComponents(band.astype(np.uint8), connectivity=8)
         if n <= 1:
             return None
         # the component that holds the nearest pixel
         zb = np.where(band, d, np.inf)
         k = labels.flat[int(np.argmin(zb))]
         comp = labels == k
-        zc = d[comp]
-        area = comp.sum() * px_area * float(np.median(zc)) ** 2
+        vs, us = np.nonzero(comp)
+        zc = d[vs, us]
+        z_med = float(np.median(zc))
+        area = len(zc) * px_area * z_med**2
         if params.min_hand_area_m2 <= area <= params.max_hand_area_m2:
-            vs, us = np.nonzero(comp)
-            return HandLocation(
+            loc = HandLocation(
                 float(us.mean() * _STEP),
                 float(vs.mean() * _STEP),
-                float(np.median(zc)),
+                z_med,
                 float(np.percentile(zc, 2)),
                 "search" if near is None else source,
             )
+            _find_arm(loc, d, comp, us, vs, window, camera, params)
+            return loc
         valid &= ~comp  # too small (noise) or too large (a body): look further
     return None
+
+
+def arm_cut(
+    d: np.ndarray, comp: np.ndarray, window: np.ndarray | None, max_step_m: float
+) -> np.ndarray:
+    """Pixels of blob `comp` whose 4-neighbour is outside the image or `window`, or lies on
+    the same surface (depth within `max_step_m`) but outside the blob: where it was cut."""
+    h, w = comp.shape
+    out = np.ones((h + 2, w + 2), dtype=bool)  # outside the image: a cut
+    inner = out[1:-1, 1:-1]
+    inner[:] = False if window is None else ~window
+    dp = np.zeros((h + 2, w + 2), dtype=d.dtype)
+    dp[1:-1, 1:-1] = d
+    cp = np.zeros((h + 2, w + 2), dtype=bool)
+    cp[1:-1, 1:-1] = comp
+    cut = np.zeros_like(comp)
+    for dv, du in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+        sl = (slice(1 + dv, h + 1 + dv), slice(1 + du, w + 1 + du))
+        nd, nc, no = dp[sl], cp[sl], out[sl]
+        cut |= ~nc & (no | ((nd > 0) & (np.abs(nd - d) < max_step_m)))
+    return cut & comp
+
+
+def _find_arm(
+    loc: HandLocation,
+    d: np.ndarray,
+    comp: np.ndarray,
+    us: np.ndarray,
+    vs: np.ndarray,
+    window: np.ndarray | None,
+    camera: Camera,
+    params: Params,
+) -> None:
+    """Set `loc.arm_px`, `loc.free_px` and centre (u, v) on the hand at the free end."""
+    import cv2
+
+    m_per_px = _STEP * loc.z / camera.fx
+    cut = arm_cut(d, comp, window, params.surface_step_m).astype(np.uint8)
+    n, lab, stats, cent = cv2.connectedComponentsWithStats(cut, connectivity=8)
+    sizes = stats[1:, cv2.CC_STAT_AREA]
+    if n > 1 and sizes.max() * m_per_px >= params.min_arm_width_m:
+        a = cent[1 + int(np.argmax(sizes))]
+        far = int(np.argmax((us - a[0]) ** 2 + (vs - a[1]) ** 2))
+        f = np.array([us[far], vs[far]], dtype=np.float64)
+    else:
+        # no arm cut: the whole arm is in view, or only a hand. Of the blob's two ends the
+        # hand has the fingers (narrow parts an opening removes), else it is the nearer one.
+        ends = _hand_end(d, comp, us, vs, m_per_px, params)
+        if ends is None:
+            return
+        f, a = ends
+    reach = params.hand_reach_m / m_per_px
+    near_end = (us - f[0]) ** 2 + (vs - f[1]) ** 2 <= reach**2
+    loc.u = float(us[near_end].mean() * _STEP)
+    loc.v = float(vs[near_end].mean() * _STEP)
+    loc.arm_px = a * _STEP
+    loc.free_px = f * _STEP
+
+
+def _hand_end(
+    d: np.ndarray,
+    comp: np.ndarray,
+    us: np.ndarray,
+    vs: np.ndarray,
+    m_per_px: float,
+    params: Params,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """(hand end, arm end) pixels of a blob with two free ends; None if it is no longer than
+    a hand or neither end stands out."""
+    import cv2
+
+    cu, cv_ = us.mean(), vs.mean()
+    i = int(np.argmax((us - cu) ** 2 + (vs - cv_) ** 2))
+    j = int(np.argmax((us - us[i]) ** 2 + (vs - vs[i]) ** 2))
+    length = np.hypot(us[i] - us[j], vs[i] - vs[j])
+    if length * m_per_px < params.hand_reach_m:
+        return None  # a hand and little else: no arm to tell from it
+    r = max(1, int(round(0.5 * params.max_finger_width_m / m_per_px)))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    opened = cv2.morphologyEx(comp.astype(np.uint8), cv2.MORPH_OPEN, disc).astype(bool)
+    thin = (comp & ~opened)[vs, us]
+    half = 0.5 * params.hand_reach_m / m_per_px
+    score, depth = [], []
+    for k in (i, j):
+        near = (us - us[k]) ** 2 + (vs - vs[k]) ** 2 <= half**2
+        score.append(int(np.sum(thin & near)))
+        depth.append(float(np.median(d[vs[near], us[near]])))
+    pi, pj = np.array([us[i], vs[i]], float), np.array([us[j], vs[j]], float)
+    if score[0] >= 2 * score[1] + 4:
+        return pi, pj
+    if score[1] >= 2 * score[0] + 4:
+        return pj, pi
+    return (pi, pj) if depth[0] <= depth[1] else (pj, pi)
 
 
 def _depth_at(depth_m: np.ndarray, u: float, v: float, params: Params) -> float | None:

@@ -20,6 +20,11 @@ class Params:
     min_hand_area_m2: float = 0.0025  # smallest image area of a hand (a fist seen edge-on)
     max_hand_area_m2: float = 0.09  # a blob larger than this is a body, not a hand
     track_radius_m: float = 0.15  # search radius around the previous palm centre
+    lock_fingerless_frames: int = 15  # tracked frames without a fingertip → search anew
+    lock_radius_ratio: float = 1.35  # palm radius this far off the hand's → search anew
+    surface_step_m: float = 0.03  # largest depth step between neighbours on one surface
+    min_arm_width_m: float = 0.03  # a cut blob this wide is the arm (a finger is narrower)
+    max_finger_width_m: float = 0.025  # an opening this wide removes the fingers
     # preprocessing (§2.1)
     roi_half_size_m: float = 0.16  # half the side of the square region of interest
     hand_depth_band_m: float = 0.14  # depth threshold behind the nearest hand point
@@ -41,12 +46,18 @@ class Params:
     knn: int = 8  # neighbours per point in the geodesic graph
     edge_max_m: float = 0.012  # τ: longest edge of the graph
     min_tip_palm_distance_m: float = 0.05  # candidates nearer the palm centre are rejected
-    min_finger_length_m: float = 0.015  # geodesic extent of a cluster to count as a finger
+    min_tip_palm_ratio: float = 1.6  # … and those nearer than this × palm radius
+    finger_separation_m: float = (
+        0.012  # a second tip in a cluster lies this far off the first finger
+    )
+    min_finger_length_m: float = 0.025  # … and sticks out on its own at least this far
+    tip_patch_length_m: float = 0.03  # a curled tip seen as a patch of its own: at most this
     centering_radius_m: float = 0.01  # path centring range search (the paper's 1 cm)
     finger_radius_m: float = 0.008  # tip joint lies this far inside the finger's extremity
     max_tips: int = 5
     # identity
     thumb_min_gap_deg: float = 25.0  # the thumb is set apart from the fingers by at least this
+    thumb_flip_frames: int = 5  # frames in a row that must show the thumb on the other side
 
     def to_dict(self) -> dict:
         return asdict(self)

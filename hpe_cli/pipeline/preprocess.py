@@ -47,24 +47,36 @@ def _push(camera: Camera, u: float, v: float, z: float, offset_m: float) -> np.n
     return p * (1.0 + offset_m / np.linalg.norm(p))
 
 
-def _restrict_to_free_end(dt: np.ndarray, m8: np.ndarray, reach_px: float) -> None:
+def _restrict_to_free_end(
+    dt: np.ndarray, m8: np.ndarray, reach_px: float, arm: np.ndarray | None
+) -> None:
     """Zero the distance transform beyond `reach_px` of the arm's free end.
 
-    A forearm is about as wide as a palm, so the palm circle is looked for only near the
-    end of the silhouette opposite to where the arm leaves the region of interest.
+    A forearm is about as wide as a palm (an upper arm wider), so the palm circle is looked
+    for only near the end of the silhouette opposite to where the arm leaves it: `arm` (ROI
+    pixel) from the localisation, else where the silhouette crosses the ROI border.
     """
     h, w = m8.shape
-    border = np.zeros_like(m8, dtype=bool)
-    border[0, :] = border[-1, :] = True
-    border[:, 0] = border[:, -1] = True
-    by, bx = np.nonzero(border & (m8 > 0))
-    if len(bx) == 0:
+    if arm is None:
+        border = np.zeros_like(m8, dtype=bool)
+        border[0, :] = border[-1, :] = True
+        border[:, 0] = border[:, -1] = True
+        by, bx = np.nonzero(border & (m8 > 0))
+        if len(bx) == 0:
+            return
+        arm = np.array([bx.mean(), by.mean()])
+    ys, xs = np.nonzero(m8[::2, ::2])
+    if len(xs) == 0:
         return
-    ys, xs = np.nonzero(m8)
-    entry = np.array([bx.mean(), by.mean()])
-    far = int(np.argmax((xs - entry[0]) ** 2 + (ys - entry[1]) ** 2))
-    vv, uu = np.ogrid[:h, :w]
-    dt[(uu - xs[far]) ** 2 + (vv - ys[far]) ** 2 > reach_px**2] = 0
+    xs, ys = 2 * xs, 2 * ys
+    far = int(np.argmax((xs - arm[0]) ** 2 + (ys - arm[1]) ** 2))
+    fx, fy = int(xs[far]), int(ys[far])
+    r = int(np.ceil(reach_px))
+    keep = np.zeros_like(m8)
+    import cv2
+
+    cv2.circle(keep, (fx, fy), r, 1, -1)
+    dt[keep == 0] = 0
 
 
 def _forearm_sign(
@@ -131,21 +143,39 @@ def preprocess(
 ) -> Preprocessed | None:
     """Segment the hand around `loc` and find palm centre and carpus; None if no hand.
 
-    The region of interest is centred on the rough position first, then once more on the
-    palm centre that the first pass found, so that the whole hand lies inside it.
+    The region of interest is centred on the rough position first, then, if its border cuts
+    the hand, once more on the palm centre that the first pass found.
     """
     res = _preprocess(depth_m, camera, loc, params, prev_forearm_dir)
     if res is None:
         return None
-    shift = np.hypot(res.palm_px[0] - loc.u, res.palm_px[1] - loc.v)
-    if shift * loc.z / camera.fx >= 0.02:
+    if _cut_by_roi(res, depth_m.shape):
         loc2 = HandLocation(
-            res.palm_px[0], res.palm_px[1], res.palm_surface[2], loc.z_near, loc.source
+            res.palm_px[0],
+            res.palm_px[1],
+            res.palm_surface[2],
+            loc.z_near,
+            loc.source,
+            loc.arm_px,
+            loc.free_px,
         )
         res = _preprocess(depth_m, camera, loc2, params, prev_forearm_dir) or res
     if not params.min_palm_radius_m <= res.palm_radius_m <= params.max_palm_radius_m:
         return None  # not a hand: a head, a body, a blob of noise
     return res
+
+
+def _cut_by_roi(res: Preprocessed, shape: tuple[int, int]) -> bool:
+    """Whether the hand (after the forearm cut) reaches a ROI border inside the image."""
+    m = res.mask
+    u0, v0, u1, v1 = res.roi
+    h, w = shape
+    return bool(
+        (v0 > 0 and m[0].any())
+        or (v1 < h and m[-1].any())
+        or (u0 > 0 and m[:, 0].any())
+        or (u1 < w and m[:, -1].any())
+    )
 
 
 def _preprocess(
@@ -175,7 +205,8 @@ def _preprocess(
         mask.astype(np.uint8), cv2.MORPH_CLOSE, _disc(params.closing_radius_m * px_per_m)
     )
     dt = cv2.distanceTransform(m8, cv2.DIST_L2, 5)
-    _restrict_to_free_end(dt, m8, params.hand_reach_m * px_per_m)
+    arm = None if loc.arm_px is None else loc.arm_px - np.array([u0, v0])
+    _restrict_to_free_end(dt, m8, params.hand_reach_m * px_per_m, arm)
     k = int(np.argmax(dt))
     pv, pu = divmod(k, dt.shape[1])
     r_px = float(dt[pv, pu])
@@ -190,12 +221,17 @@ def _preprocess(
     palm_surface = camera.unproject(palm_px[0], palm_px[1], z_palm)
     palm_center = _push(camera, palm_px[0], palm_px[1], z_palm, params.palm_depth_offset_m)
     # PCA of the binary image: the first axis, oriented toward the forearm
-    ys, xs = np.nonzero(m8)
-    pts = np.stack([xs, ys], axis=1).astype(np.float64)
-    cov = np.cov((pts - pts.mean(axis=0)).T)
+    mo = cv2.moments(m8, binaryImage=True)
+    cov = np.array([[mo["mu20"], mo["mu11"]], [mo["mu11"], mo["mu02"]]]) / max(mo["m00"], 1.0)
     evals, evecs = np.linalg.eigh(cov)
     e1 = evecs[:, 1]
-    sign = _forearm_sign(d, mask, m8, e1, (pu, pv), r_px, z_ref, params, prev_forearm_dir)
+    sign = None
+    if arm is not None:
+        along = (arm[0] - pu) * e1[0] + (arm[1] - pv) * e1[1]
+        if abs(along) > r_px:
+            sign = 1.0 if along > 0 else -1.0
+    if sign is None:
+        sign = _forearm_sign(d, mask, m8, e1, (pu, pv), r_px, z_ref, params, prev_forearm_dir)
     ef = sign * e1
     # tangent cut behind the palm circle
     hand = mask & ((uu - pu) * ef[0] + (vv - pv) * ef[1] <= r_px)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -48,10 +48,31 @@ class Tracker:
         self.prev_palm: tuple[float, float, float] | None = None
         self.prev_forearm: np.ndarray | None = None
         self.prev_side: float | None = None
+        self.flip_votes = 0  # frames in a row whose tips put the thumb on the other side
+        self.palm_radius_ref: float | None = None  # palm radius of frames with fingers
+        self.fingerless = 0  # tracked frames in a row without a fingertip
+
+    def _check_lock(self, pre: Preprocessed, n_tips: int) -> None:
+        """Release the tracking lock when the tracked blob stops looking like the hand: no
+        fingertip for `lock_fingerless_frames` frames, or a palm radius far from the one
+        measured while fingers were seen (a forearm, a head). The next frame searches anew."""
+        p = self.params
+        r = pre.palm_radius_m
+        ref = self.palm_radius_ref
+        self.fingerless = 0 if n_tips else self.fingerless + 1
+        if ref is not None and not (1 / p.lock_radius_ratio <= r / ref <= p.lock_radius_ratio):
+            self.prev_palm = None
+            self.palm_radius_ref = None
+        elif self.fingerless >= p.lock_fingerless_frames:
+            self.prev_palm = None
+            self.fingerless = 0
+        elif n_tips >= 3:
+            self.palm_radius_ref = r if ref is None else 0.9 * ref + 0.1 * r
 
     def reset(self) -> None:
         self.prev_palm = None
         self.prev_forearm = None
+        self.flip_votes = 0
 
     def process(
         self,
@@ -90,16 +111,31 @@ class Tracker:
             self.reset()
             return FrameResult("no_hand", location=loc, pre=pre, timings=t)
         tips = find_fingertips(pre, seg, p)
+        if tips.labels is not None:  # two touching fingers' cluster split in two
+            seg = replace(seg, cluster=tips.labels, n_clusters=int(tips.labels.max()) + 1)
         c4 = time.perf_counter()
         t["fingertips"] = c4 - c3
+        # the thumb changes sides only when the hand turns over: a change needs the evidence
+        # of several frames in a row
         ident = identify(
-            tips.tips, pre.palm_center, pre.carpus, seg.palm_normal, self.hand, p, self.prev_side
+            tips.tips,
+            pre.palm_center,
+            pre.carpus,
+            seg.palm_normal,
+            self.hand,
+            p,
+            self.prev_side,
+            allow_flip=self.flip_votes + 1 >= p.thumb_flip_frames,
         )
         t["identity"] = time.perf_counter() - c4
-        if ident.confident:
+        if ident.flip:
+            self.flip_votes += 1
+        elif ident.confident:
+            self.flip_votes = 0
             self.prev_side = ident.thumb_side
         self.prev_palm = (float(pre.palm_px[0]), float(pre.palm_px[1]), float(pre.palm_surface[2]))
         self.prev_forearm = pre.forearm_dir
+        self._check_lock(pre, len(tips.tips))
         res = FrameResult("ok", loc, pre, seg, tips, ident, timings=t)
         for f in range(5):
             j = ident.slot[f]
