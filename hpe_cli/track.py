@@ -84,6 +84,7 @@ def model_record(mf) -> dict:
         return rec
     rec.update(
         joints=mf.joints,
+        fingertips=mf.fingertips,
         joint_angles=mf.angles,
         global_position=mf.position,
         global_rotation=mf.quaternion,

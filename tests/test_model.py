@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from hpe_cli.errors import HpeError
 from hpe_cli.model.alignment import COUPLING, align_finger, align_hand
-from hpe_cli.model.global_pose import register
+from hpe_cli.model.global_pose import register, template_normals
 from hpe_cli.model.hand_model import (
     ANGLE_LIMITS,
     CHAINS,
@@ -99,12 +99,14 @@ def test_cone_constraint_maps_joints_back_into_their_ranges():
 
 
 def _palm_cloud(rng: np.random.Generator) -> np.ndarray:
-    """A palm-like surface in the hand frame: an elliptic patch, bulged, with a thenar bump."""
+    """A palm-like surface in the hand frame: an elliptic patch, cupped, with the thenar
+    eminence on the thumb's side and the pads below the fingers along its distal edge."""
     u, v = rng.uniform(-1, 1, (2, 4000))
     keep = u**2 + v**2 <= 1
     x, y = 0.04 * u[keep], 0.045 + 0.045 * v[keep]
-    z = -0.013 - 0.004 * (1 - u[keep] ** 2 - v[keep] ** 2)
-    z -= 0.012 * np.exp(-((x + 0.02) ** 2 + (y - 0.02) ** 2) / 0.015**2)
+    z = -0.013 + 0.004 * (1 - u[keep] ** 2 - v[keep] ** 2)
+    z -= 0.012 * np.exp(-((x + 0.022) ** 2 + (y - 0.025) ** 2) / 0.018**2)  # thenar
+    z -= 0.006 * np.exp(-((y - 0.082) ** 2) / 0.008**2)  # finger pads
     return np.stack([x, y, z], axis=1)
 
 
@@ -116,7 +118,7 @@ def test_icp_recovers_a_known_rigid_motion():
     motion = Rotation.from_euler("xyz", [4, -6, 8], degrees=True).as_matrix()
     r1, p1 = motion @ r0, p0 + np.array([0.008, -0.005, 0.006])  # turned about the wrist
     seen = _palm_cloud(rng) @ r1.T + p1 + rng.normal(0, 0.0008, (1, 3))
-    res = register(template, seen, r0, p0, ModelParams())
+    res = register(template, seen, r0, p0, ModelParams(), template_normals(template))
     assert res.ok, res.reason
     ang = np.degrees(np.arccos(np.clip((np.trace(res.rotation.T @ r1) - 1) / 2, -1, 1)))
     assert ang < 1.0

@@ -51,7 +51,7 @@ def target_on_path(path: np.ndarray, p: np.ndarray, length: float) -> tuple[np.n
     return a + w * (b - a), True
 
 
-def _first_angles(base: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
+def first_angles(base: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
     """Flexion and abduction (rad) that point a chain's first bone along `direction`."""
     local = base.T @ direction
     local = local / np.linalg.norm(local)
@@ -88,7 +88,7 @@ def align_finger(
     q, found = target_on_path(path, p, bones[0])
     if np.linalg.norm(q - p) < 1e-6:
         return align_finger(shape, f, None, prev)
-    a[0], a[1] = _first_angles(base, q - p)
+    a[0], a[1] = first_angles(base, q - p)
     a[:2] = np.clip(a[:2], lim[:2, 0], lim[:2, 1])
     aligned = 1
     r = base @ _rot_z(np.array(a[1])) @ _rot_x(np.array(-a[0]))

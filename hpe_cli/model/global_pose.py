@@ -125,23 +125,36 @@ def register(
     normals_hand: np.ndarray | None = None,
 ) -> IcpResult:
     """ICP of the frame's palm `points` (camera, m) onto the template (hand frame, m) posed
-    by (rotation, position), point to plane (on a smooth palm point-to-point ICP crawls).
-    Returns the updated pose and the fit figures."""
+    by (rotation, position). Returns the updated pose and the fit figures.
+
+    With the template's normals, point to plane (it converges on a smooth palm where point
+    to point crawls); a point-to-plane solve that slides the palm farther than
+    `icp_max_step_m` (a small, flat patch leaves it free along the plane) is redone point to
+    point."""
     import open3d as o3d
 
     reg = o3d.pipelines.registration
-    if normals_hand is None:
-        normals_hand = template_normals(template_hand)
     vec = o3d.utility.Vector3dVector
     tgt = o3d.geometry.PointCloud(vec(template_hand @ rotation.T + position))
-    tgt.normals = vec(normals_hand @ rotation.T)
     src = o3d.geometry.PointCloud(vec(np.asarray(points, np.float64)))
+    if normals_hand is not None:
+        tgt.normals = vec(normals_hand @ rotation.T)
+        res = _icp(src, tgt, rotation, position, params, reg.TransformationEstimationPointToPlane())
+        if res.ok or "moved" not in res.reason:
+            return res
+    return _icp(src, tgt, rotation, position, params, reg.TransformationEstimationPointToPoint())
+
+
+def _icp(src, tgt, rotation, position, params: ModelParams, estimation) -> IcpResult:
+    import open3d as o3d
+
+    reg = o3d.pipelines.registration
     r = reg.registration_icp(
         src,
         tgt,
         params.icp_max_distance_m,
         np.eye(4),
-        reg.TransformationEstimationPointToPlane(),
+        estimation,
         reg.ICPConvergenceCriteria(relative_fitness=1e-6, relative_rmse=1e-6, max_iteration=30),
     )
     t = np.asarray(r.transformation)
@@ -150,8 +163,11 @@ def register(
     inv_t = -inv_r @ t[:3, 3]
     new_rot = inv_r @ rotation
     new_pos = inv_r @ position + inv_t
+    step = float(np.linalg.norm(new_pos - position))
     ok = r.fitness >= params.icp_min_fitness and r.inlier_rmse <= params.icp_max_rmse_m
     reason = "" if ok else f"ICP fitness {r.fitness:.2f}, rmse {r.inlier_rmse * 1000:.1f} mm"
+    if ok and step > params.icp_max_step_m:
+        ok, reason = False, f"ICP moved the palm {step * 1000:.0f} mm in one frame"
     return IcpResult(new_rot, new_pos, float(r.fitness), float(r.inlier_rmse), ok, reason)
 
 
@@ -168,4 +184,5 @@ __all__ = [
     "palm_points",
     "register",
     "rotation_angle_deg",
+    "template_normals",
 ]

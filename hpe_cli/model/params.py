@@ -26,6 +26,7 @@ class ModelParams:
     icp_max_distance_m: float = 0.012  # correspondence distance of the palm ICP
     icp_min_fitness: float = 0.6  # fraction of palm points with a partner
     icp_max_rmse_m: float = 0.006  # residual above this → re-initialise
+    icp_max_step_m: float = 0.02  # a palm does not jump farther than this between frames
     max_palm_disagreement_m: float = 0.06  # ICP palm centre vs detected palm centre
     detection_gain: float = 0.3  # per frame, pull of the detected turn about the palm normal
     palm_band_m: float = 0.01  # palm points lie within this of the palm's surfaces
@@ -35,6 +36,8 @@ class ModelParams:
     # alignment
     relax_frames: int = 4  # an unmeasured finger relaxes to rest over about this many frames
     max_reach_excess_m: float = 0.02  # a tip farther than chain length + this is not its finger
+    identity_continuity: float = 0.5  # weight of the change of abduction in the identity cost
+    max_identity_cost_rad: float = 0.5  # a candidate fits no finger worse than this
     # smoothing (One-Euro filter, Casiez et al. 2012)
     smoothing: bool = True
     smooth_min_cutoff_hz: float = 2.0

@@ -41,6 +41,7 @@ class ModelFrame:
     icp_fitness: float = float("nan")
     icp_rmse_m: float = float("nan")
     note: str = ""
+    fingertips: np.ndarray = field(default_factory=lambda: np.full((5, 3), np.nan))
 
     @property
     def quaternion(self) -> np.ndarray:
@@ -82,7 +83,7 @@ class ModelTracker:
         self.rotation, self.position = rot, pos
         pts = self._palm_now(res, rot, pos)
         self.template = (pts - pos) @ rot
-        self.template_n = template_normals(self.template) if len(pts) >= 3 else None
+        self.normals = template_normals(self.template) if len(pts) >= 8 else None
         self.template_weak = not self._reliable(res) or len(pts) < self.params.min_palm_points
         for f in (self.f_angles, self.f_pos, self.f_rot):
             f.reset()
@@ -95,15 +96,23 @@ class ModelTracker:
         return palm_points_near(res, pc, rot[:, 2], r, band, self.params.palm_template_points)
 
     def _reliable(self, res) -> bool:
-        """Whether the frame's own detection can set the pose: enough fingers to trust the
-        palm circle and the thumb's side, and an open palm to build the template from."""
-        n_tips = int(np.isfinite(res.fingertips[:, 0]).sum())
-        return n_tips >= self.params.min_fingers_for_detection
+        """Whether the frame's own detection can set the pose: enough fingers stretched out
+        of the palm (tips farther from the palm centre than the palm radius plus half a
+        finger) to trust the palm circle, its direction and the thumb's side. Knuckles of a
+        fist are candidates too, but they lie close to the palm."""
+        if res.tips is None or not len(res.tips.tips):
+            return False
+        reach = res.pre.palm_radius_m + 0.5 * float(np.median(self.shape.finger_lengths))
+        dist = np.linalg.norm(np.asarray(res.tips.tips) - res.pre.palm_center, axis=1)
+        out = int((dist >= reach).sum())
+        return out >= self.params.min_fingers_for_detection
 
     def _turn_toward_detection(self, res, rot: np.ndarray) -> np.ndarray:
         """ICP pins the palm's plane and position, but hardly its turn about the palm normal
         (a smooth patch slides on itself): move that turn a fraction of the way toward the
         frame's detected carpus → palm direction."""
+        from scipy.spatial.transform import Rotation
+
         det, _ = detected_pose(
             res, self.hand, self.shape, rot, self.params.min_fingers_for_detection
         )
@@ -111,8 +120,6 @@ class ModelTracker:
         y_det = det[:, 1] - z * (det[:, 1] @ z)
         y_det /= np.linalg.norm(y_det)
         phi = np.arctan2(np.cross(rot[:, 1], y_det) @ z, rot[:, 1] @ y_det)
-        from scipy.spatial.transform import Rotation
-
         turn = Rotation.from_rotvec(z * self.params.detection_gain * phi).as_matrix()
         return turn @ rot
 
@@ -129,7 +136,7 @@ class ModelTracker:
         if len(pts) < p.min_palm_points:
             note = f"{len(pts)} palm points"
         else:
-            icp = register(self.template, pts, self.rotation, self.position, p, self.template_n)
+            icp = register(self.template, pts, self.rotation, self.position, p, self.normals)
             self.last_fit = (icp.fitness, icp.rmse_m)
             pc = palm_center(self.shape, icp.rotation, icp.position)
             off = float(np.linalg.norm(pc - res.pre.palm_center))
@@ -162,15 +169,7 @@ class ModelTracker:
             status, note = self._track_pose(res)
             fit, rmse = self.last_fit
         rot, pos = self.rotation, self.position
-        paths = self._paths_in_hand_frame(res, rot, pos)
-        reach = self.shape.bones.sum(axis=1) + p.max_reach_excess_m
-        for f in range(5):
-            # a tip beyond the chain's reach belongs to another finger (or to nothing)
-            if (
-                paths[f] is not None
-                and np.linalg.norm(paths[f][0] - self.shape.roots[f]) > reach[f]
-            ):
-                paths[f] = None
+        paths, tips = self._assign(res, rot, pos)
         angles, al = align_hand(self.shape, paths, self.angles)
         measured = np.array([a.case != "none" for a in al])
         decay = 1.0 / max(p.relax_frames, 1)
@@ -184,23 +183,59 @@ class ModelTracker:
             rot = smooth_rotation(self.f_rot, rot, t_s)
         joints, _ = forward_kinematics(self.shape, angles, rot, pos)
         cases = np.array([CASES.index(a.case) for a in al], dtype=np.uint8)
-        return ModelFrame(status, joints, angles, rot, pos, measured, cases, fit, rmse, note)
+        return ModelFrame(status, joints, angles, rot, pos, measured, cases, fit, rmse, note, tips)
 
-    def _paths_in_hand_frame(self, res, rot: np.ndarray, pos: np.ndarray) -> list:
-        """Each finger's centred path moved onto the bone axis and into the right-hand frame,
-        tip first, with the tip joint as its first point."""
+    def _candidates(self, res, rot: np.ndarray, pos: np.ndarray):
+        """Fingertip candidates (tip joints, camera m) and their paths moved onto the bone
+        axis and into the right-hand frame, tip first with the tip joint as first point."""
         m = self.shape.mirror
         off = self.params.finger_axis_offset_m
-        out: list[np.ndarray | None] = []
-        for f in range(5):
-            path = res.paths[f]
-            if path is None or len(path) < 2 or not np.isfinite(res.fingertips[f]).all():
-                out.append(None)
-                continue
-            q = np.concatenate([res.fingertips[f][None], path[1:]])
+        if res.tips is not None and len(res.tips.tips):
+            tips, raw = list(res.tips.tips), list(res.tips.paths)
+        else:
+            keep = [f for f in range(5) if res.paths[f] is not None]
+            tips, raw = [res.fingertips[f] for f in keep], [res.paths[f] for f in keep]
+        paths = []
+        for tip, path in zip(tips, raw, strict=True):
+            q = np.concatenate([np.asarray(tip)[None], path[1:]]) if len(path) > 1 else tip[None]
             q = q * (1.0 + off / np.linalg.norm(q, axis=1, keepdims=True))
-            out.append(((q - pos) @ rot) @ m)
-        return out
+            paths.append(((q - pos) @ rot) @ m)
+        return np.array(tips).reshape(-1, 3), paths
+
+    def _assign(self, res, rot: np.ndarray, pos: np.ndarray):
+        """Fingertip candidates to fingers with the model: the direction from each chain's
+        root to a candidate must fit that chain's first-joint ranges (flexion, abduction) and
+        lie within its reach; optimal assignment, an empty slot rather than a poor match.
+        Returns the per-finger paths (hand frame) and tips (camera)."""
+        from scipy.optimize import linear_sum_assignment
+
+        from hpe_cli.model.alignment import first_angles
+
+        p = self.params
+        tips, paths = self._candidates(res, rot, pos)
+        out_p: list[np.ndarray | None] = [None] * 5
+        out_t = np.full((5, 3), np.nan)
+        if not len(paths):
+            return out_p, out_t
+        reach = self.shape.bones.sum(axis=1) + p.max_reach_excess_m
+        cost = np.full((len(paths), 5), np.inf)
+        for c, q in enumerate(paths):
+            for f in range(5):
+                rel = q[0] - self.shape.roots[f]
+                dist = float(np.linalg.norm(rel))
+                if dist > reach[f] or dist < 1e-6:
+                    continue
+                fa = np.array(first_angles(self.shape.base_frames[f], rel))
+                lim = ANGLE_LIMITS[4 * f : 4 * f + 2]
+                out = np.linalg.norm(fa - np.clip(fa, lim[:, 0], lim[:, 1]))
+                prev = self.angles[4 * f + 1]
+                cost[c, f] = out + p.identity_continuity * abs(fa[1] - prev)
+        big = 1e6
+        rows, cols = linear_sum_assignment(np.where(np.isfinite(cost), cost, big))
+        for c, f in zip(rows, cols, strict=True):
+            if cost[c, f] <= p.max_identity_cost_rad:
+                out_p[f], out_t[f] = paths[c], tips[c]
+        return out_p, out_t
 
 
 __all__ = ["RELAXED_DEG", "ModelFrame", "ModelTracker"]
