@@ -70,11 +70,13 @@ def test_track_with_hand_positions(capture, tmp_path):
     "args,needle",
     [
         (["--params", "{d}/p.json"], "unknown parameter 'bogus'"),
+        (["--params", "{d}/m.toml"], "model parameter 'smoothing' must be true or false"),
         (["--hand-positions", "{d}/h.csv"], "frame,u,v"),
     ],
 )
 def test_track_errors(capture, tmp_path, args, needle):
     (tmp_path / "p.json").write_text('{"bogus": 1}')
+    (tmp_path / "m.toml").write_text("knn = 8\n[model]\nsmoothing = 1\n")
     (tmp_path / "h.csv").write_text("a,b\n1,2\n")
     args = [a.format(d=tmp_path) for a in args]
     r = run("track", str(capture), "-o", str(tmp_path / "o.h5"), *args)
@@ -88,3 +90,15 @@ def test_track_refuses_to_overwrite(capture, tmp_path):
     r = run("track", str(capture), "-o", str(out))
     assert r.returncode == 2 and "exists already" in r.stderr
     assert out.read_text() == "keep"
+
+
+def test_track_takes_model_parameters_from_the_params_file(capture, tmp_path):
+    params = tmp_path / "p.toml"
+    params.write_text("knn = 7\n[model]\nsmoothing = false\nicp_max_rmse_m = 0.005\n")
+    out = tmp_path / "o.h5"
+    r = run("track", str(capture), "-o", str(out), "--params", str(params), "-q")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out) as f:
+        assert json.loads(f.attrs["params"])["knn"] == 7
+        model = json.loads(f.attrs["model_params"])
+        assert model["smoothing"] is False and model["icp_max_rmse_m"] == 0.005

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from hpe_cli.cli.options import capture_options, force_opt, hand_opt, quiet_opt
+from hpe_cli.cli.options import capture_options, force_opt, hand_opt, params_opt, quiet_opt
 
 log = logging.getLogger("hpe")
 
@@ -25,13 +25,7 @@ log = logging.getLogger("hpe")
 )
 @click.option("--frame", type=click.IntRange(min=0), default=None, help="Calibrate on this frame.")
 @click.option("--name", default="user", show_default=True, help="The user's name in the profile.")
-@click.option(
-    "--params",
-    "params_path",
-    type=click.Path(dir_okay=False),
-    default=None,
-    help="JSON or TOML file overriding pipeline parameters (metres, counts).",
-)
+@params_opt
 @click.option("--json", "as_json", is_flag=True, help="Print the frames' scores as JSON.")
 @hand_opt
 @capture_options
@@ -61,18 +55,17 @@ def command(
     from hpe_cli.capture import open_capture
     from hpe_cli.cli.main import setup_logging
     from hpe_cli.errors import HpeError
-    from hpe_cli.model.params import ModelParams
     from hpe_cli.model.profile import write_profile
-    from hpe_cli.pipeline.params import load_params
+    from hpe_cli.pipeline.params import load_all_params
 
     setup_logging(quiet)
     out = Path(output)
     if out.exists() and not force:
         raise HpeError(f"{out}: exists already (use --force to overwrite)")
-    params = load_params(params_path)
+    params, model_params = load_all_params(params_path)
     with open_capture(input_path, camera_path, input_format, fps, strict) as cap:
         profile, used, cals = calibrate_capture(
-            cap, params, ModelParams(), hand, name=name, frame=frame, quiet=quiet
+            cap, params, model_params, hand, name=name, frame=frame, quiet=quiet
         )
     write_profile(out, profile, force=force)
     for line in summary_lines(profile, used):

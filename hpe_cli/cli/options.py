@@ -25,6 +25,14 @@ hand_opt = click.option(
     show_default=True,
     help="Which hand.",
 )
+params_opt = click.option(
+    "--params",
+    "params_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="JSON or TOML file of parameters (metres, counts) overriding the defaults; the "
+    "model's go in a `model` table.",
+)
 force_opt = click.option("--force", is_flag=True, help="Overwrite an existing output.")
 frames_opt = click.option(
     "--frames",

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from hpe_cli.cli.options import capture_options, force_opt, hand_opt, quiet_opt
+from hpe_cli.cli.options import capture_options, force_opt, hand_opt, params_opt, quiet_opt
 
 log = logging.getLogger("hpe")
 
@@ -22,13 +22,7 @@ log = logging.getLogger("hpe")
     type=click.Path(dir_okay=False),
     help="The pose sequence to write (formats/pose_sequence.md).",
 )
-@click.option(
-    "--params",
-    "params_path",
-    type=click.Path(dir_okay=False),
-    default=None,
-    help="JSON or TOML file overriding pipeline parameters (metres, counts).",
-)
+@params_opt
 @click.option(
     "--hand-positions",
     "hand_positions",
@@ -82,19 +76,21 @@ def command(
     transform, PCA forearm cut, finger segmentation, geodesic fingertips, finger identity;
     then (§2.6) palm ICP for the global pose and kinematic alignment of every finger.
     """
+    from dataclasses import replace
+
     from hpe_cli.capture import open_capture
     from hpe_cli.cli.main import setup_logging
     from hpe_cli.io.hand_positions import load_hand_positions
-    from hpe_cli.model.params import ModelParams
     from hpe_cli.model.profile import load_profile
-    from hpe_cli.pipeline.params import load_params
+    from hpe_cli.pipeline.params import load_all_params
     from hpe_cli.track import run_track
 
     setup_logging(quiet)
-    params = load_params(params_path)
+    params, model_params = load_all_params(params_path)
     hints = load_hand_positions(hand_positions) if hand_positions else None
     profile = load_profile(profile_path) if profile_path else None
-    model_params = ModelParams(smoothing=smoothing)
+    if not smoothing:
+        model_params = replace(model_params, smoothing=False)
     out = Path(output)
     if out.exists() and not force:
         from hpe_cli.errors import HpeError

@@ -123,14 +123,15 @@ def register(
     position: np.ndarray,
     params: ModelParams,
     normals_hand: np.ndarray | None = None,
+    dt_s: float = 1 / 30,
 ) -> IcpResult:
     """ICP of the frame's palm `points` (camera, m) onto the template (hand frame, m) posed
     by (rotation, position). Returns the updated pose and the fit figures.
 
     With the template's normals, point to plane (it converges on a smooth palm where point
     to point crawls); a point-to-plane solve that slides the palm farther than
-    `icp_max_step_m` (a small, flat patch leaves it free along the plane) is redone point to
-    point."""
+    `icp_max_speed_m_s` × `dt_s` (a small, flat patch leaves it free along the plane) is
+    redone point to point."""
     import open3d as o3d
 
     reg = o3d.pipelines.registration
@@ -139,13 +140,15 @@ def register(
     src = o3d.geometry.PointCloud(vec(np.asarray(points, np.float64)))
     if normals_hand is not None:
         tgt.normals = vec(normals_hand @ rotation.T)
-        res = _icp(src, tgt, rotation, position, params, reg.TransformationEstimationPointToPlane())
+        est = reg.TransformationEstimationPointToPlane()
+        res = _icp(src, tgt, rotation, position, params, est, dt_s)
         if res.ok or "moved" not in res.reason:
             return res
-    return _icp(src, tgt, rotation, position, params, reg.TransformationEstimationPointToPoint())
+    est = reg.TransformationEstimationPointToPoint()
+    return _icp(src, tgt, rotation, position, params, est, dt_s)
 
 
-def _icp(src, tgt, rotation, position, params: ModelParams, estimation) -> IcpResult:
+def _icp(src, tgt, rotation, position, params: ModelParams, estimation, dt_s: float) -> IcpResult:
     import open3d as o3d
 
     reg = o3d.pipelines.registration
@@ -166,7 +169,7 @@ def _icp(src, tgt, rotation, position, params: ModelParams, estimation) -> IcpRe
     step = float(np.linalg.norm(new_pos - position))
     ok = r.fitness >= params.icp_min_fitness and r.inlier_rmse <= params.icp_max_rmse_m
     reason = "" if ok else f"ICP fitness {r.fitness:.2f}, rmse {r.inlier_rmse * 1000:.1f} mm"
-    if ok and step > params.icp_max_step_m:
+    if ok and step > params.icp_max_speed_m_s * dt_s:
         ok, reason = False, f"ICP moved the palm {step * 1000:.0f} mm in one frame"
     return IcpResult(new_rot, new_pos, float(r.fitness), float(r.inlier_rmse), ok, reason)
 

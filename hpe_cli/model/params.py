@@ -26,7 +26,7 @@ class ModelParams:
     icp_max_distance_m: float = 0.012  # correspondence distance of the palm ICP
     icp_min_fitness: float = 0.6  # fraction of palm points with a partner
     icp_max_rmse_m: float = 0.006  # residual above this → re-initialise
-    icp_max_step_m: float = 0.02  # a palm does not jump farther than this between frames
+    icp_max_speed_m_s: float = 0.6  # an ICP step faster than this is a slide (or a jump)
     max_palm_disagreement_m: float = 0.06  # ICP palm centre vs detected palm centre
     detection_gain: float = 0.3  # per frame, pull of the detected turn about the palm normal
     palm_band_m: float = 0.01  # palm points lie within this of the palm's surfaces

@@ -71,6 +71,7 @@ class ModelTracker:
         self.template: np.ndarray | None = None
         self.last_fit = (float("nan"), float("nan"))
         self.template_weak = True
+        self.last_t = float("nan")
         self.angles = np.zeros(20)
         self.f_angles = OneEuro(p.smooth_min_cutoff_hz, p.smooth_beta_angle, p.smooth_d_cutoff_hz)
         self.f_pos = OneEuro(p.smooth_min_cutoff_hz, p.smooth_beta_position, p.smooth_d_cutoff_hz)
@@ -123,7 +124,7 @@ class ModelTracker:
         turn = Rotation.from_rotvec(z * self.params.detection_gain * phi).as_matrix()
         return turn @ rot
 
-    def _track_pose(self, res) -> tuple[str, str]:
+    def _track_pose(self, res, dt_s: float) -> tuple[str, str]:
         """Global pose from the previous one by ICP of the palm onto the template; else a
         re-initialisation from a reliable detection; else the pose is held."""
         p = self.params
@@ -136,7 +137,7 @@ class ModelTracker:
         if len(pts) < p.min_palm_points:
             note = f"{len(pts)} palm points"
         else:
-            icp = register(self.template, pts, self.rotation, self.position, p, self.normals)
+            icp = register(self.template, pts, self.rotation, self.position, p, self.normals, dt_s)
             self.last_fit = (icp.fitness, icp.rmse_m)
             pc = palm_center(self.shape, icp.rotation, icp.position)
             off = float(np.linalg.norm(pc - res.pre.palm_center))
@@ -166,8 +167,14 @@ class ModelTracker:
             self._init_from_detection(res)
             status = "reinitialised"
         else:
-            status, note = self._track_pose(res)
+            dt = (
+                t_s - self.last_t
+                if np.isfinite(t_s - self.last_t) and t_s > self.last_t
+                else 1 / 30
+            )
+            status, note = self._track_pose(res, dt)
             fit, rmse = self.last_fit
+        self.last_t = t_s
         rot, pos = self.rotation, self.position
         paths, tips = self._assign(res, rot, pos)
         angles, al = align_hand(self.shape, paths, self.angles)
