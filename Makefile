@@ -21,10 +21,12 @@ $(VENV)/.installed: pyproject.toml
 demo: setup
 	@mkdir -p $(OUT)
 	$(BIN)/hpe info samples/gestures
-	$(BIN)/hpe track samples/gestures -o $(OUT)/gestures.h5 --force
+	$(BIN)/hpe calibrate samples/calibration -o $(OUT)/user.json --name demo --force
+	$(BIN)/hpe track samples/gestures -o $(OUT)/gestures.h5 --profile $(OUT)/user.json --force
 	$(BIN)/hpe evaluate $(OUT)/gestures.h5 samples/gestures/ground_truth.h5
 	$(BIN)/hpe render $(OUT)/gestures.h5 samples/gestures -o $(OUT)/gestures-render --force -q
-	@echo "poses: $(OUT)/gestures.h5, pictures: $(OUT)/gestures-render/"
+	$(BIN)/hpe export $(OUT)/gestures.h5 -o $(OUT)/gestures.bvh --force
+	@echo "profile: $(OUT)/user.json, poses: $(OUT)/gestures.h5, pictures: $(OUT)/gestures-render/, animation: $(OUT)/gestures.bvh"
 
 test: setup lint
 	$(BIN)/python -m pytest -q
