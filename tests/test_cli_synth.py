@@ -80,6 +80,8 @@ def test_synth_bad_script_is_one_line_error(tmp_path):
 
 
 def test_list_scripts():
-    r = run("synth", "x", "--list-scripts")
+    r = run("synth", "--list-scripts")
     assert r.returncode == 0
     assert {"calibration", "gestures", "open-close"} <= set(r.stdout.split())
+    r = run("synth")
+    assert r.returncode == 2 and "Missing argument 'OUT'" in r.stderr

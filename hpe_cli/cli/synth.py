@@ -13,7 +13,7 @@ log = logging.getLogger("hpe")
 
 
 @click.command("synth", short_help="Render a synthetic Kinect capture with ground truth.")
-@click.argument("out", type=click.Path(file_okay=False))
+@click.argument("out", type=click.Path(file_okay=False), required=False)
 @click.option(
     "--script",
     default="gestures",
@@ -57,7 +57,7 @@ log = logging.getLogger("hpe")
 @force_opt
 @quiet_opt
 def command(
-    out: str,
+    out: str | None,
     script: str,
     list_scripts: bool,
     seed: int,
@@ -86,6 +86,8 @@ def command(
         for name in builtin_scripts():
             click.echo(name)
         return
+    if out is None:
+        raise click.UsageError("Missing argument 'OUT'.")
     from hpe_cli.synth.run import write_synthetic
 
     summary = write_synthetic(
