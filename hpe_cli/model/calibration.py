@@ -168,35 +168,23 @@ def calibrate_frame(
     fl[0] = np.linalg.norm(tips[0] - mcps[0])
     if not np.isfinite(fl).all():
         return FrameCalibration(index, False, 0.5, "no depth at the thumb web")
-    # stretched: each finger's path is nearly straight from the MCP to the tip
-    straight = np.ones(5)
-    for f in range(5):
-        p = res.paths[f]
-        if p is None or len(p) < 3:
-            continue
-        near = np.linalg.norm(p - mcps[f], axis=1)
-        seg = p[: int(np.argmin(near)) + 1]
-        arc = np.linalg.norm(np.diff(seg, axis=0), axis=1).sum()
-        if arc > 1e-6:
-            straight[f] = np.linalg.norm(seg[0] - seg[-1]) / arc
     if (fl < params.min_finger_length_m).any() or (fl > params.max_finger_length_m).any():
         f = int(np.argmax((fl < params.min_finger_length_m) | (fl > params.max_finger_length_m)))
         return FrameCalibration(
             index, False, 0.5, f"{FINGERS[f]} length {fl[f] * 1000:.0f} mm is implausible"
         )
-    bent = straight < params.min_straightness
     # initial pose: direction carpus → palm, up = palm normal toward the back of the hand
     rot = frame_from_axes(pre.palm_center - pre.carpus, -res.seg.palm_normal)
     x_thumb = (tips[0] - pre.palm_center) @ rot[:, 0]
     if (x_thumb > 0) == (hand == "right"):
         rot = frame_from_axes(pre.palm_center - pre.carpus, res.seg.palm_normal)
     gap = np.minimum(d.depth_m / 0.03, 1.0).mean()
-    score = float(0.5 + 0.25 * gap + 0.25 * np.clip((straight.min() - 0.8) / 0.2, 0, 1))
+    score = float(0.5 + 0.5 * gap)
     out = FrameCalibration(
         index,
-        not bent.any(),
+        True,
         score,
-        "" if not bent.any() else f"{FINGERS[int(np.argmax(bent))]} is bent",
+        "",
         mcps,
         tips.copy(),
         fl,
@@ -253,10 +241,29 @@ def combine(
     source: str = "",
 ) -> tuple[Profile, list[FrameCalibration]]:
     """The best qualifying frames (score within the margin of the best, at most
-    max_calibration_frames) averaged into a profile; returns the profile and those frames."""
-    good = sorted((c for c in cals if c.ok), key=lambda c: -c.score)
+    max_calibration_frames) averaged into a profile; returns the profile and those frames.
+
+    Stretched fingers are the longest a capture shows: a frame in which any finger's MCP → tip
+    distance is more than `bent_length_margin` short of that finger's 90th percentile over the
+    qualifying frames has that finger bent, and is set aside (ok = False, with the reason)."""
+    good = [c for c in cals if c.ok]
     if not good:
         raise ValueError("no frame qualifies")
+    lengths = np.array([c.finger_lengths for c in good])
+    ref = np.percentile(lengths, 90, axis=0)
+    rel = lengths / ref
+    for c, r in zip(good, rel, strict=True):
+        short = r < 1.0 - params.bent_length_margin
+        if short.any():
+            c.ok = False
+            c.reason = f"{FINGERS[int(np.argmax(short))]} is bent (shorter than in other frames)"
+        c.score = float(c.score * 0.5 + 0.5 * np.clip(r.mean(), 0.0, 1.0))
+    stretched = [c for c in good if c.ok]
+    if not stretched:  # every frame has some finger short of another frame's: the straightest
+        best = good[int(np.argmax(rel.min(axis=1)))]
+        best.ok, best.reason = True, ""
+        stretched = [best]
+    good = sorted(stretched, key=lambda c: -c.score)
     best = good[0].score
     used = [c for c in good if c.score >= best - params.calibration_score_margin]
     used = sorted(used[: params.max_calibration_frames], key=lambda c: c.index)

@@ -17,7 +17,7 @@ class ModelParams:
     web_offset_ratio: float = 0.3  # finger web lies this × proximal phalanx distal of the MCP
     joint_depth_offset_m: float = 0.012  # visible palm surface → MCP joint centres
     finger_axis_offset_m: float = 0.005  # visible finger surface → bone axis (≈ 2r/π)
-    min_straightness: float = 0.93  # chord / arc of a stretched finger's path
+    bent_length_margin: float = 0.1  # a finger this much shorter than its longest is bent
     min_finger_length_m: float = 0.035  # a calibrated finger is at least this long …
     max_finger_length_m: float = 0.13  # … and at most this
     max_calibration_frames: int = 5  # frames averaged into one profile
