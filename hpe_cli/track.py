@@ -81,6 +81,8 @@ def model_record(mf) -> dict:
     """The model's part of a frame record (hpe_cli.model.tracking.ModelFrame)."""
     rec = {"frame_status": FRAME_STATUS[mf.status]}
     if mf.rotation is None:
+        if mf.status == "no_hand":  # the model rejected what the pipeline found
+            rec.update(fingertips=np.full((5, 3), np.nan), joints=np.full((21, 3), np.nan))
         return rec
     rec.update(
         joints=mf.joints,

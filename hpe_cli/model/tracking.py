@@ -108,6 +108,17 @@ class ModelTracker:
         out = int((dist >= reach).sum())
         return out >= self.params.min_fingers_for_detection
 
+    def _could_start(self, res) -> bool:
+        """Whether a fresh detection may start the model: fingers stretched out of the palm
+        around a palm circle of the calibrated size (a head found while the hand is away has
+        a larger one). A hand that enters as a fist is picked up once it opens."""
+        palm_r = self.shape.extra.get("palm_r")
+        if palm_r is not None:
+            ratio = res.pre.palm_radius_m / palm_r
+            if abs(ratio - 1.0) > self.params.max_palm_radius_change:
+                return False
+        return self._reliable(res)
+
     def _turn_toward_detection(self, res, rot: np.ndarray) -> np.ndarray:
         """ICP pins the palm's plane and position, but hardly its turn about the palm normal
         (a smooth patch slides on itself): move that turn a fraction of the way toward the
@@ -150,7 +161,13 @@ class ModelTracker:
                 self.position = pc - rot @ (self.shape.mirror @ self.shape.palm_center)
                 return "ok", ""
             note = icp.reason or f"ICP palm {off * 1000:.0f} mm from the detected palm"
-        if reliable:
+        prev_pc = palm_center(self.shape, self.rotation, self.position)
+        jump = float(np.linalg.norm(res.pre.palm_center - prev_pc))
+        if jump > p.max_hand_speed_m_s * dt_s + p.max_palm_disagreement_m:
+            # a hand does not jump that far in one frame: this is something else (the head,
+            # the other hand); the model stops until the hand is found again
+            return "lost", f"detection {jump * 1000:.0f} mm from the hand"
+        if reliable and self._could_start(res):
             self._init_from_detection(res)
             return "reinitialised", note
         return "held", note + "; global pose held"
@@ -163,7 +180,10 @@ class ModelTracker:
         p = self.params
         status, note = "ok", ""
         fit = rmse = float("nan")
-        if self.template is None:
+        fresh = self.template is None
+        if fresh:
+            if not self._could_start(res):
+                return ModelFrame("no_hand", note="not the calibrated hand")
             self._init_from_detection(res)
             status = "reinitialised"
         else:
@@ -173,10 +193,18 @@ class ModelTracker:
                 else 1 / 30
             )
             status, note = self._track_pose(res, dt)
+            if status == "lost":
+                self._reset()
+                return ModelFrame("no_hand", note=note)
             fit, rmse = self.last_fit
         self.last_t = t_s
         rot, pos = self.rotation, self.position
         paths, tips = self._assign(res, rot, pos)
+        n_fit = sum(q is not None for q in paths)
+        if fresh and n_fit < p.min_fingers_for_detection:
+            # a fresh start must show a hand: enough fingertips that fit the model's chains
+            self._reset()
+            return ModelFrame("no_hand", note=f"{n_fit} fingers fit the calibrated hand")
         angles, al = align_hand(self.shape, paths, self.angles)
         measured = np.array([a.case != "none" for a in al])
         decay = 1.0 / max(p.relax_frames, 1)
