@@ -110,18 +110,9 @@ KINECT_V1 = Camera(fx=575.8157, fy=575.8157, cx=319.5, cy=239.5, width=640, heig
 
 def load_camera(path: str | Path) -> Camera:
     """Read a camera.json (formats/camera.schema.json); one-line HpeError on any problem."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise HpeError(f"{path}: no such camera file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise HpeError(f"{path}: cannot read camera file ({e.__class__.__name__})") from None
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise HpeError(f"{path}: not valid JSON (line {e.lineno}: {e.msg})") from None
-    return Camera.from_dict(d, source=str(path))
+    from hpe_cli.io.json_file import read_json
+
+    return Camera.from_dict(read_json(path, "camera"), source=str(path))
 
 
 def write_camera(path: str | Path, camera: Camera) -> None:

@@ -8,21 +8,21 @@ from pathlib import Path
 
 import click
 
-from hpe_cli.cli.options import capture_options, force_opt, hand_opt, params_opt, quiet_opt
+from hpe_cli.cli.options import (
+    capture_options,
+    force_opt,
+    hand_opt,
+    output_opt,
+    params_opt,
+    quiet_opt,
+)
 
 log = logging.getLogger("hpe")
 
 
 @click.command("calibrate", short_help="Measure a user's hand into a calibration profile.")
 @click.argument("input_path", metavar="INPUT", type=click.Path())
-@click.option(
-    "-o",
-    "--output",
-    "output",
-    required=True,
-    type=click.Path(dir_okay=False),
-    help="The profile to write (formats/calibration-profile.schema.json).",
-)
+@output_opt("The profile to write (formats/calibration-profile.schema.json).")
 @click.option("--frame", type=click.IntRange(min=0), default=None, help="Calibrate on this frame.")
 @click.option("--name", default="user", show_default=True, help="The user's name in the profile.")
 @params_opt

@@ -6,20 +6,14 @@ import logging
 
 import click
 
-from hpe_cli.cli.options import force_opt, frames_opt, quiet_opt
+from hpe_cli.cli.options import force_opt, frames_opt, output_opt, quiet_opt
 
 log = logging.getLogger("hpe")
 
 
 @click.command("export", short_help="Export a pose sequence to BVH (animation), CSV or JSON.")
 @click.argument("poses", type=click.Path())
-@click.option(
-    "-o",
-    "--out",
-    required=True,
-    type=click.Path(),
-    help="OUT.bvh, OUT.csv or OUT.json (the suffix chooses the format).",
-)
+@output_opt("OUT.bvh, OUT.csv or OUT.json (the suffix chooses the format).")
 @frames_opt
 @click.option(
     "--fps",
@@ -51,7 +45,7 @@ log = logging.getLogger("hpe")
 @quiet_opt
 def command(
     poses: str,
-    out: str,
+    output: str,
     frames: str | None,
     fps: float | None,
     units: str | None,
@@ -79,12 +73,14 @@ def command(
     from hpe_cli.export import export
 
     setup_logging(quiet)
-    res = export(poses, out, frames=frames, fps=fps, units=units, up=up, names=names, force=force)
+    res = export(
+        poses, output, frames=frames, fps=fps, units=units, up=up, names=names, force=force
+    )
     if res.fmt == "bvh" and res.frame_time:
         how = "resampled to" if res.resampled else "at"
         log.info(
             "%s: %d frames %s %.6g fps (%s, %s up)",
-            out,
+            output,
             res.frames,
             how,
             1.0 / res.frame_time,
@@ -92,4 +88,4 @@ def command(
             (up or "y").upper(),
         )
     else:
-        log.info("%s: %d frames (%s)", out, res.frames, res.units)
+        log.info("%s: %d frames (%s)", output, res.frames, res.units)

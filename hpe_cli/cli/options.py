@@ -25,6 +25,21 @@ hand_opt = click.option(
     show_default=True,
     help="Which hand.",
 )
+
+
+def output_opt(help: str, dir_okay: bool = False):
+    """`-o/--output` (also `--out`): where a command writes its result."""
+    return click.option(
+        "-o",
+        "--output",
+        "--out",
+        "output",
+        required=True,
+        type=click.Path(dir_okay=dir_okay),
+        help=help,
+    )
+
+
 params_opt = click.option(
     "--params",
     "params_path",

@@ -6,7 +6,7 @@ import logging
 
 import click
 
-from hpe_cli.cli.options import capture_options, force_opt, frames_opt, quiet_opt
+from hpe_cli.cli.options import capture_options, force_opt, frames_opt, output_opt, quiet_opt
 
 log = logging.getLogger("hpe")
 
@@ -14,12 +14,8 @@ log = logging.getLogger("hpe")
 @click.command("render", short_help="Draw poses over a capture's depth (PNG folder or .mp4).")
 @click.argument("poses", type=click.Path())
 @click.argument("input_path", metavar="INPUT", type=click.Path())
-@click.option(
-    "-o",
-    "--out",
-    required=True,
-    type=click.Path(),
-    help="OUT.mp4 (mp4v video at the capture's fps) or a folder of 000000.png … .",
+@output_opt(
+    "OUT.mp4 (mp4v video at the capture's fps) or a folder of 000000.png … .", dir_okay=True
 )
 @frames_opt
 @click.option(
@@ -35,7 +31,7 @@ log = logging.getLogger("hpe")
 def command(
     poses: str,
     input_path: str,
-    out: str,
+    output: str,
     frames: str | None,
     scale: float,
     camera_path: str | None,
@@ -62,5 +58,5 @@ def command(
 
     setup_logging(quiet)
     with open_capture(input_path, camera_path, input_format, fps, strict) as cap:
-        n = render(poses, cap, out, frames=frames, scale=scale, force=force, quiet=quiet)
-    log.info("%s: %d frames", out, n)
+        n = render(poses, cap, output, frames=frames, scale=scale, force=force, quiet=quiet)
+    log.info("%s: %d frames", output, n)

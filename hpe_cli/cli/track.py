@@ -7,21 +7,21 @@ from pathlib import Path
 
 import click
 
-from hpe_cli.cli.options import capture_options, force_opt, hand_opt, params_opt, quiet_opt
+from hpe_cli.cli.options import (
+    capture_options,
+    force_opt,
+    hand_opt,
+    output_opt,
+    params_opt,
+    quiet_opt,
+)
 
 log = logging.getLogger("hpe")
 
 
 @click.command("track", short_help="Track the hand in a capture into an HDF5 pose sequence.")
 @click.argument("input_path", metavar="INPUT", type=click.Path())
-@click.option(
-    "-o",
-    "--output",
-    "output",
-    required=True,
-    type=click.Path(dir_okay=False),
-    help="The pose sequence to write (formats/pose_sequence.md).",
-)
+@output_opt("The pose sequence to write (formats/pose_sequence.md).")
 @params_opt
 @click.option(
     "--hand-positions",

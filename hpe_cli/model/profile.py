@@ -138,18 +138,9 @@ def validate_profile(d: Any, source: str = "profile") -> None:
 
 def load_profile(path: str | Path) -> Profile:
     """Read and validate a profile JSON file; one-line HpeError on any problem."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise HpeError(f"{path}: no such profile file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise HpeError(f"{path}: cannot read profile ({e.__class__.__name__})") from None
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise HpeError(f"{path}: not valid JSON (line {e.lineno}: {e.msg})") from None
-    return Profile.from_dict(d, source=str(path))
+    from hpe_cli.io.json_file import read_json
+
+    return Profile.from_dict(read_json(path, "profile"), source=str(path))
 
 
 def profile_from_json(text: str, source: str = "profile") -> Profile:
