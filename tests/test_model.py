@@ -6,6 +6,7 @@ import json
 import h5py
 import numpy as np
 import pytest
+from conftest import SR305_OPEN
 from conftest import run_hpe as run
 from scipy.spatial.transform import Rotation
 
@@ -310,3 +311,21 @@ def test_tracking_recovers_after_the_hand_returns(tracked):
         err = np.linalg.norm(j - gt["joints"][:], axis=2).mean(axis=1)
         before = err[: np.flatnonzero(gone)[0]].mean()
         assert err[back + 2 : back + 6].max() < max(1.5 * before, 0.02)
+
+
+@pytest.mark.skipif(not SR305_OPEN.is_dir(), reason="shared SR305 data not present")
+def test_real_sr305_open_palms_with_the_model(tmp_path):
+    """Another sensor, a real hand: `track` calibrates on the frames themselves, finds the
+    hand and five fingertips in each of the eight open-palm frames, and the model's bones
+    stay rigid."""
+    out = tmp_path / "sr305.h5"
+    r = run("track", str(SR305_OPEN), "-o", str(out), "-q")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out) as f:
+        st = f["frame_status"][:]
+        assert len(st) == 8 and (st != 1).all()
+        assert (np.isfinite(f["fingertips"][:, :, 0]).sum(axis=1) == 5).all()
+        j = f["joints"][:]
+        assert np.isfinite(j).all()
+        bones = np.linalg.norm(j[:, 1:] - j[:, PARENTS[1:]], axis=2)
+        assert np.ptp(bones, axis=0).max() < 1e-5

@@ -108,6 +108,24 @@ class ModelTracker:
         out = int((dist >= reach).sum())
         return out >= self.params.min_fingers_for_detection
 
+    def _keep_stretched_tips(self, res, tips: np.ndarray) -> np.ndarray:
+        """The fingertips to report: the model's assignment, plus each pipeline tip that is
+        clearly a finger stretched out of the palm and not yet reported (the model declined
+        to align it), in its pipeline slot if free, else in the nearest free slot."""
+        out = tips.copy()
+        reach = res.pre.palm_radius_m + 0.7 * float(np.median(self.shape.finger_lengths))
+        for f in range(5):
+            t = res.fingertips[f]
+            if not np.isfinite(t).all() or np.linalg.norm(t - res.pre.palm_center) < reach:
+                continue
+            used = np.isfinite(out[:, 0])
+            if used.any() and np.linalg.norm(out[used] - t, axis=1).min() < 0.01:
+                continue
+            free = np.flatnonzero(~used)
+            if free.size:
+                out[free[np.argmin(np.abs(free - f))]] = t
+        return out
+
     def _could_start(self, res) -> bool:
         """Whether a fresh detection may start the model: fingers stretched out of the palm
         around a palm circle of the calibrated size (a head found while the hand is away has
@@ -206,6 +224,7 @@ class ModelTracker:
             self._reset()
             return ModelFrame("no_hand", note=f"{n_fit} fingers fit the calibrated hand")
         angles, al = align_hand(self.shape, paths, self.angles)
+        tips = self._keep_stretched_tips(res, tips)
         measured = np.array([a.case != "none" for a in al])
         decay = 1.0 / max(p.relax_frames, 1)
         for f in np.flatnonzero(~measured):
