@@ -10,7 +10,7 @@ from hpe_cli.model.calibration import FrameCalibration, calibrate_frame, combine
 from hpe_cli.model.params import ModelParams
 from hpe_cli.model.profile import Profile
 from hpe_cli.pipeline.params import Params
-from hpe_cli.pipeline.tracker import Tracker
+from hpe_cli.pipeline.tracker import FrameResult, Tracker
 
 log = logging.getLogger("hpe")
 
@@ -27,10 +27,12 @@ def score_capture(
     hand: str,
     frame: int | None = None,
     quiet: bool = True,
+    hints: dict[int, tuple[float, float, float]] | None = None,
 ) -> list[FrameCalibration]:
     """Run the per-frame pipeline over the capture (up to `frame` if given) and calibrate on
-    each frame; returns one FrameCalibration per frame."""
-    from hpe_cli.cli.progress import Progress
+    each frame; returns one FrameCalibration per frame. With `hints` (rough hand positions
+    by frame) a frame without one has no hand."""
+    from hpe_cli.progress import Progress
 
     tracker = Tracker(cap.camera, params, hand)
     n = len(cap) if frame is None else min(frame + 1, len(cap))
@@ -40,7 +42,11 @@ def score_capture(
         for fr in cap:
             if fr.index >= n:
                 break
-            res = tracker.process(fr.depth_m, missing=fr.missing)
+            if hints is not None and fr.index not in hints:
+                res = FrameResult("no_hand")
+            else:
+                hint = hints.get(fr.index) if hints else None
+                res = tracker.process(fr.depth_m, hint=hint, missing=fr.missing)
             if frame is None or fr.index == frame:
                 cals.append(calibrate_frame(res, cap.camera, hand, model_params, fr.index))
             progress.update()
@@ -57,6 +63,7 @@ def calibrate_capture(
     name: str = "user",
     frame: int | None = None,
     quiet: bool = True,
+    hints: dict[int, tuple[float, float, float]] | None = None,
 ) -> tuple[Profile, list[FrameCalibration], list[FrameCalibration]]:
     """A profile from the capture: from frame `frame`, or from its best frames.
 
@@ -65,7 +72,7 @@ def calibrate_capture(
     """
     if frame is not None and not 0 <= frame < len(cap):
         raise HpeError(f"{cap.path}: --frame {frame} is outside 0…{len(cap) - 1}")
-    cals = score_capture(cap, params, model_params, hand, frame, quiet)
+    cals = score_capture(cap, params, model_params, hand, frame, quiet, hints)
     if not any(c.ok for c in cals):
         if frame is not None:
             why = cals[0].reason if cals else "not read"

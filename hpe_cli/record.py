@@ -291,7 +291,7 @@ def run_record(
     does so after the last frame of a recording. Timestamps are host monotonic seconds at
     arrival, relative to the first depth frame. Raises HpeError if nothing could be recorded.
     """
-    from hpe_cli.cli.progress import Progress
+    from hpe_cli.progress import Progress
     from hpe_cli.sensors.freenect import Kinect
 
     out = Path(out)

@@ -400,7 +400,7 @@ def render(
 ) -> int:
     """Render pose sequence `poses` over capture `cap` (an open Capture) into `out`;
     returns the number of frames written."""
-    from hpe_cli.cli.progress import Progress
+    from hpe_cli.progress import Progress
 
     ov = load_overlays(poses)
     if ov.frames != len(cap):

@@ -99,7 +99,12 @@ def model_record(mf) -> dict:
 
 
 def auto_profile(
-    cap: Capture, params: Params, model_params: ModelParams, hand: str, quiet: bool
+    cap: Capture,
+    params: Params,
+    model_params: ModelParams,
+    hand: str,
+    quiet: bool,
+    hints: dict[int, tuple[float, float, float]] | None = None,
 ) -> Profile | None:
     """Calibrate on the capture's own best frames (as `calibrate` does); None if none
     qualifies."""
@@ -109,7 +114,7 @@ def auto_profile(
     log.info("no --profile: calibrating on the capture's best frames (a first pass)")
     try:
         profile, used, _ = calibrate_capture(
-            cap, params, model_params, hand, name="auto", quiet=quiet
+            cap, params, model_params, hand, name="auto", quiet=quiet, hints=hints
         )
     except HpeError as e:
         log.warning("%s; tracking fingertips only", str(e).split("; ")[0])
@@ -136,21 +141,20 @@ def run_track(
     With `model` the hand model runs from `profile`, or from a profile calibrated on the
     capture itself when `profile` is None; without one the output holds fingertips only.
     """
-    from hpe_cli.cli.progress import Progress
+    from hpe_cli.errors import HpeError
+    from hpe_cli.progress import Progress
 
     model_params = model_params or ModelParams()
+    if not model:
+        profile = None
     profile_source = "file" if profile is not None else None
     if model and profile is None:
-        profile = auto_profile(cap, params, model_params, hand, quiet)
+        profile = auto_profile(cap, params, model_params, hand, quiet, hints)
         profile_source = "calibrated from the capture" if profile is not None else None
     if profile is not None and profile.hand != hand:
-        log.warning(
-            "the profile is of a %s hand, not %s: tracking a %s hand",
-            profile.hand,
-            hand,
-            profile.hand,
-        )
-        hand = profile.hand
+        raise HpeError(f"{cap.path}: the profile is of a {profile.hand} hand, not a {hand} one")
+    if profile is not None:
+        import open3d  # noqa: F401  (a second to import: before the frames, not inside one)
     tracker = Tracker(cap.camera, params, hand)
     attrs = {
         "kind": "estimate",

@@ -156,13 +156,15 @@ def test_profile_round_trip_keeps_the_hand(hand):
         ),
         (lambda d: d.update(version=7), "at version"),
         (lambda d: d["rest_frames"].__setitem__("index", np.eye(3).tolist()[::-1]), "rotation"),
+        (lambda d: d["phalanx_lengths_m"]["ring"].__setitem__(1, float("nan")), "NaN"),
+        (lambda d: d["finger_lengths_m"].update(index=0.2), "not the sum of"),
     ],
 )
 def test_profiles_that_fail_the_schema(tmp_path, edit, needle):
     d = Profile(HandShape.default()).to_dict()
     edit(d)
     p = tmp_path / "bad.json"
-    p.write_text(json.dumps(d))
+    p.write_text(json.dumps(d))  # NaN is written as NaN, which JSON does not allow
     with pytest.raises(HpeError) as e:
         load_profile(p)
     msg = str(e.value)
@@ -329,3 +331,36 @@ def test_real_sr305_open_palms_with_the_model(tmp_path):
         assert np.isfinite(j).all()
         bones = np.linalg.norm(j[:, 1:] - j[:, PARENTS[1:]], axis=2)
         assert np.ptp(bones, axis=0).max() < 1e-5
+
+
+def test_left_hand_tracked_with_its_own_profile_and_refused_with_the_other(open_hands, tmp_path):
+    left = open_hands["left"]
+    prof = tmp_path / "left.json"
+    r = run("calibrate", str(left), "-o", str(prof), "--hand", "left", "-q")
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "l.h5"
+    r = run("track", str(left), "-o", str(out), "--profile", str(prof), "-q")  # hand from it
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out) as f, h5py.File(left / "ground_truth.h5") as gt:
+        assert f.attrs["hand"] == "left"
+        err = np.linalg.norm(f["joints"][:] - gt["joints"][:], axis=2)
+        assert np.nanmean(err) < 0.015
+    r = run(
+        "track", str(left), "-o", str(tmp_path / "x.h5"), "--profile", str(prof), "--hand", "right"
+    )
+    assert r.returncode == 2 and "left hand" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_count_parameters_must_be_at_least_one(open_hands, tmp_path):
+    params = tmp_path / "p.json"
+    params.write_text('{"model": {"max_calibration_frames": 0}}')
+    r = run(
+        "calibrate",
+        str(open_hands["right"]),
+        "-o",
+        str(tmp_path / "p.json5"),
+        "--params",
+        str(params),
+    )
+    assert r.returncode == 2 and "at least 1" in r.stderr and "Traceback" not in r.stderr

@@ -38,7 +38,7 @@ def command(
     name: str,
     params_path: str | None,
     as_json: bool,
-    hand: str,
+    hand: str | None,
     camera_path: str | None,
     input_format: str,
     fps: float | None,
@@ -59,6 +59,7 @@ def command(
     from hpe_cli.pipeline.params import load_all_params
 
     setup_logging(quiet)
+    hand = hand or "right"
     out = Path(output)
     if out.exists() and not force:
         raise HpeError(f"{out}: exists already (use --force to overwrite)")

@@ -21,9 +21,8 @@ quiet_opt = click.option("--quiet", "-q", is_flag=True, help="No progress or not
 hand_opt = click.option(
     "--hand",
     type=click.Choice(["left", "right"]),
-    default="right",
-    show_default=True,
-    help="Which hand.",
+    default=None,
+    help="Which hand (default: right; for track with --profile, the profile's hand).",
 )
 
 

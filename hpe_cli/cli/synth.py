@@ -61,7 +61,7 @@ def command(
     script: str,
     list_scripts: bool,
     seed: int,
-    hand: str,
+    hand: str | None,
     scale: float,
     distance: float,
     out_format: str,
@@ -82,6 +82,7 @@ def command(
     from hpe_cli.synth.script import builtin_scripts
 
     setup_logging(quiet)
+    hand = hand or "right"
     if list_scripts:
         for name in builtin_scripts():
             click.echo(name)

@@ -61,7 +61,7 @@ def command(
     profile_path: str | None,
     model: bool,
     smoothing: bool,
-    hand: str,
+    hand: str | None,
     camera_path: str | None,
     input_format: str,
     fps: float | None,
@@ -80,6 +80,7 @@ def command(
 
     from hpe_cli.capture import open_capture
     from hpe_cli.cli.main import setup_logging
+    from hpe_cli.errors import HpeError
     from hpe_cli.io.hand_positions import load_hand_positions
     from hpe_cli.model.profile import load_profile
     from hpe_cli.pipeline.params import load_all_params
@@ -88,13 +89,17 @@ def command(
     setup_logging(quiet)
     params, model_params = load_all_params(params_path)
     hints = load_hand_positions(hand_positions) if hand_positions else None
-    profile = load_profile(profile_path) if profile_path else None
+    profile = load_profile(profile_path) if profile_path and model else None
+    if profile is not None and hand is not None and hand != profile.hand:
+        raise HpeError(
+            f"{profile_path}: the profile is of a {profile.hand} hand, but --hand {hand} was "
+            "given (calibrate that hand, or leave --hand out)"
+        )
+    hand = hand or (profile.hand if profile is not None else "right")
     if not smoothing:
         model_params = replace(model_params, smoothing=False)
     out = Path(output)
     if out.exists() and not force:
-        from hpe_cli.errors import HpeError
-
         raise HpeError(f"{out}: exists already (use --force to overwrite)")
     with open_capture(input_path, camera_path, input_format, fps, strict) as cap:
         s = run_track(

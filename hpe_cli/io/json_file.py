@@ -18,7 +18,13 @@ def read_json(path: str | Path, what: str) -> Any:
         raise HpeError(f"{path}: no such {what} file") from None
     except (OSError, UnicodeDecodeError) as e:
         raise HpeError(f"{path}: cannot read {what} file ({e.__class__.__name__})") from None
+
+    def no_constant(name: str) -> None:
+        raise ValueError(name)
+
     try:
-        return json.loads(text)
+        return json.loads(text, parse_constant=no_constant)
     except json.JSONDecodeError as e:
         raise HpeError(f"{path}: not valid JSON (line {e.lineno}: {e.msg})") from None
+    except ValueError as e:
+        raise HpeError(f"{path}: {e} is not a number JSON allows") from None

@@ -162,14 +162,17 @@ def calibrate_frame(
     rel = tips[0] - pre.palm_center
     b = float(rel @ axis)
     disc = b * b - (float(rel @ rel) - (params.thumb_mcp_palm_ratio * pre.palm_radius_m) ** 2)
-    if disc < 0:
-        return FrameCalibration(index, False, 0.5, "thumb does not point at the palm")
+    if disc < 0 or float(rel @ rel) <= (params.thumb_mcp_palm_ratio * pre.palm_radius_m) ** 2:
+        # the axis misses the palm, or the tip itself lies within it (thumb folded in)
+        return FrameCalibration(index, False, 0.5, "thumb does not stretch out of the palm")
     mcps[0] = tips[0] + axis * (-b - np.sqrt(disc))
     fl[0] = np.linalg.norm(tips[0] - mcps[0])
     if not np.isfinite(fl).all():
         return FrameCalibration(index, False, 0.5, "no depth at the thumb web")
-    if (fl < params.min_finger_length_m).any() or (fl > params.max_finger_length_m).any():
-        f = int(np.argmax((fl < params.min_finger_length_m) | (fl > params.max_finger_length_m)))
+    if (fl < params.min_calibrated_finger_m).any() or (fl > params.max_calibrated_finger_m).any():
+        f = int(
+            np.argmax((fl < params.min_calibrated_finger_m) | (fl > params.max_calibrated_finger_m))
+        )
         return FrameCalibration(
             index, False, 0.5, f"{FINGERS[f]} length {fl[f] * 1000:.0f} mm is implausible"
         )
@@ -249,6 +252,7 @@ def combine(
     good = [c for c in cals if c.ok]
     if not good:
         raise ValueError("no frame qualifies")
+    n_qualified = len(good)
     lengths = np.array([c.finger_lengths for c in good])
     ref = np.percentile(lengths, 90, axis=0)
     rel = lengths / ref
@@ -275,7 +279,8 @@ def combine(
     q = Rotation.from_matrix(first.rotation).as_quat()[[3, 0, 1, 2]]
     quality = {
         "frames_scored": len(cals),
-        "frames_qualified": len(good),
+        "frames_qualified": n_qualified,
+        "frames_stretched": len(good),
         "scores": {str(c.index): round(c.score, 3) for c in used},
         "finger_length_spread_mm": {
             f: round(float(lengths[:, i].std() * 1000), 2) for i, f in enumerate(FINGERS)

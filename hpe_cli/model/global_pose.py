@@ -3,8 +3,8 @@ frame by ICP of the rigid palm.
 
 A pose is (rotation (3, 3) hand frame → camera, position (3,) of the wrist, metres). The
 palm template is a set of palm points in the hand frame; each frame's palm points are
-registered onto the template moved by the previous pose (open3d point-to-point ICP), so the
-pose follows the palm without drifting away from the template.
+registered onto the template moved by the previous pose (open3d ICP: point to plane, point to
+point when that slides), so the pose follows the palm without drifting from the template.
 """
 
 from __future__ import annotations

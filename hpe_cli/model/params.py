@@ -18,8 +18,8 @@ class ModelParams:
     joint_depth_offset_m: float = 0.012  # visible palm surface → MCP joint centres
     finger_axis_offset_m: float = 0.005  # visible finger surface → bone axis (≈ 2r/π)
     bent_length_margin: float = 0.1  # a finger this much shorter than its longest is bent
-    min_finger_length_m: float = 0.035  # a calibrated finger is at least this long …
-    max_finger_length_m: float = 0.13  # … and at most this
+    min_calibrated_finger_m: float = 0.035  # a calibrated finger is at least this long …
+    max_calibrated_finger_m: float = 0.13  # … and at most this
     max_calibration_frames: int = 5  # frames averaged into one profile
     calibration_score_margin: float = 0.1  # frames within this of the best score are used
     # global pose (§2.6)

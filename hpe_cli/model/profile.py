@@ -96,6 +96,21 @@ class Profile:
         bones = np.array([d["phalanx_lengths_m"][f] for f in FINGERS], dtype=np.float64)
         radii = np.array([d["radii_m"][f] for f in FINGERS], dtype=np.float64)
         pc = m @ np.array(d["palm"]["center_m"], dtype=np.float64)
+        for key, arr in (("roots_m", roots), ("rest_frames", frames), ("radii_m", radii)):
+            if not np.isfinite(arr).all():
+                raise HpeError(f"{source}: invalid calibration profile at {key}: not finite")
+        if not np.isfinite(bones).all() or not np.isfinite(pc).all():
+            raise HpeError(f"{source}: invalid calibration profile: lengths must be finite")
+        fl = np.array([d["finger_lengths_m"][f] for f in FINGERS], dtype=np.float64)
+        sums = bones.sum(axis=1)
+        sums[0] = bones[0, 1:].sum()
+        off = np.abs(fl - sums)
+        if (off > 0.001).any():
+            f = FINGERS[int(np.argmax(off))]
+            raise HpeError(
+                f"{source}: finger_lengths_m.{f} ({fl[FINGERS.index(f)]:.4f}) is not the sum of "
+                f"phalanx_lengths_m.{f} ({sums[FINGERS.index(f)]:.4f}); the phalanges are used"
+            )
         dets = np.linalg.det(frames)
         ortho = np.abs(frames @ np.swapaxes(frames, -1, -2) - np.eye(3)).max(axis=(1, 2))
         bad = np.flatnonzero((np.abs(dets - 1) > 1e-3) | (ortho > 1e-3))

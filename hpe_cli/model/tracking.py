@@ -75,7 +75,10 @@ class ModelTracker:
         self.angles = np.zeros(20)
         self.f_angles = OneEuro(p.smooth_min_cutoff_hz, p.smooth_beta_angle, p.smooth_d_cutoff_hz)
         self.f_pos = OneEuro(p.smooth_min_cutoff_hz, p.smooth_beta_position, p.smooth_d_cutoff_hz)
-        self.f_rot = OneEuro(p.smooth_min_cutoff_hz, p.smooth_beta_angle, p.smooth_d_cutoff_hz)
+        # quaternion components change at about half the rotation's angular speed
+        self.f_rot = OneEuro(
+            p.smooth_min_cutoff_hz, 2.0 * p.smooth_beta_angle, p.smooth_d_cutoff_hz
+        )
 
     def _init_from_detection(self, res) -> None:
         rot, pos = detected_pose(
@@ -157,6 +160,7 @@ class ModelTracker:
         """Global pose from the previous one by ICP of the palm onto the template; else a
         re-initialisation from a reliable detection; else the pose is held."""
         p = self.params
+        self.last_fit = (float("nan"), float("nan"))
         reliable = self._reliable(res)
         if self.template_weak and reliable:
             self._init_from_detection(res)

@@ -84,6 +84,8 @@ def _coerce(cls, data: dict, p: Path, where: str = ""):
             raise HpeError(f"{p}: {where}parameter {k!r} must be {want.__name__}, got {v!r}")
         if v < 0:
             raise HpeError(f"{p}: {where}parameter {k!r} must not be negative")
+        if want is int and v < 1:
+            raise HpeError(f"{p}: {where}parameter {k!r} is a count and must be at least 1")
         out[k] = want(v)
     return cls(**out)
 

@@ -70,9 +70,11 @@ class Tracker:
             self.palm_radius_ref = r if ref is None else 0.9 * ref + 0.1 * r
 
     def reset(self) -> None:
+        """Forget where the hand was (its palm size, `palm_radius_ref`, stays known)."""
         self.prev_palm = None
         self.prev_forearm = None
         self.flip_votes = 0
+        self.fingerless = 0
 
     def process(
         self,
@@ -130,9 +132,10 @@ class Tracker:
         t["identity"] = time.perf_counter() - c4
         if ident.flip:
             self.flip_votes += 1
-        elif ident.confident:
+        else:
             self.flip_votes = 0
-            self.prev_side = ident.thumb_side
+            if ident.confident:
+                self.prev_side = ident.thumb_side
         self.prev_palm = (float(pre.palm_px[0]), float(pre.palm_px[1]), float(pre.palm_surface[2]))
         self.prev_forearm = pre.forearm_dir
         self._check_lock(pre, len(tips.tips))

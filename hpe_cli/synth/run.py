@@ -67,8 +67,8 @@ def write_synthetic(
     quiet: bool = True,
 ) -> dict:
     """Render `script` into `out` (a depth folder or a fakenect recording) plus ground truth."""
-    from hpe_cli.cli.progress import Progress
     from hpe_cli.io.capture_file import DepthFolderWriter, FakenectWriter
+    from hpe_cli.progress import Progress
 
     parsed, name = load_script(script)
     track = sample_script(parsed, fps=fps, name=name)
