@@ -106,6 +106,20 @@ def _surface_depth(depth: np.ndarray, mask: np.ndarray, uv: np.ndarray, r_px: fl
     return float(np.median(win[m])) if m.any() else float("nan")
 
 
+def _sphere_entry(
+    start: np.ndarray, direction: np.ndarray, centre: np.ndarray, radius: float
+) -> np.ndarray | None:
+    """Where the ray from `start` along unit `direction` first enters the sphere; None if it
+    misses or starts inside."""
+    rel = start - centre
+    b = float(rel @ direction)
+    c = float(rel @ rel) - radius**2
+    disc = b * b - c
+    if c <= 0 or disc < 0 or -b - np.sqrt(disc) <= 0:
+        return None
+    return start + direction * (-b - np.sqrt(disc))
+
+
 def _push(p: np.ndarray, offset_m: float) -> np.ndarray:
     return p * (1.0 + offset_m / np.linalg.norm(p, axis=-1, keepdims=True))
 
@@ -149,6 +163,16 @@ def calibrate_frame(
     fl = dist / (1.0 - k)
     dirs = chord / dist[:, None]
     mcps[1:] -= dirs[1:] * (fl[1:] - dist[1:])[:, None]
+    # the index and little MCPs were extrapolated from one side only: average them with the
+    # point where the finger's line from its tip meets the palm circle (the knuckles lie on
+    # the palm's inscribed circle, `mcp_palm_ratio` × its radius from the centre)
+    for f in (1, 4):
+        hit = _sphere_entry(
+            tips[f], -dirs[f], pre.palm_center, params.mcp_palm_ratio * pre.palm_radius_m
+        )
+        if hit is not None:
+            mcps[f] = 0.5 * (mcps[f] + hit)
+            fl[f] = np.linalg.norm(tips[f] - mcps[f])
     # thumb MCP: where the stretched thumb's axis (the line through its tip joint and its
     # centred path 3 cm down from the tip) enters the palm: the sphere of the palm radius
     # around the palm centre (the thenar eminence ends at the thumb's MCP)

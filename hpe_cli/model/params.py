@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass
 class ModelParams:
     # calibration (§2.5)
     min_defect_depth_m: float = 0.012  # a finger gap's convexity defect is at least this deep
+    mcp_palm_ratio: float = 1.0  # finger MCPs lie this × inscribed palm radius from its centre
     thumb_mcp_palm_ratio: float = 1.25  # thumb MCP: this × inscribed palm radius from its centre
     web_offset_ratio: float = 0.3  # finger web lies this × proximal phalanx distal of the MCP
     joint_depth_offset_m: float = 0.012  # visible palm surface → MCP joint centres
