@@ -69,6 +69,7 @@ class ModelTracker:
         self.rotation: np.ndarray | None = None
         self.position: np.ndarray | None = None
         self.template: np.ndarray | None = None
+        self.normals: np.ndarray | None = None
         self.last_fit = (float("nan"), float("nan"))
         self.template_weak = True
         self.last_t = float("nan")
@@ -101,12 +102,13 @@ class ModelTracker:
 
     def _reliable(self, res) -> bool:
         """Whether the frame's own detection can set the pose: enough fingers stretched out
-        of the palm (tips farther from the palm centre than the palm radius plus half a
-        finger) to trust the palm circle, its direction and the thumb's side. Knuckles of a
-        fist are candidates too, but they lie close to the palm."""
+        of the palm (tips farther from the palm centre than the palm radius plus
+        `stretched_fraction` of a finger) to trust the palm circle, its direction and the
+        thumb's side. Knuckles of a fist are candidates too, but they lie close to the palm."""
         if res.tips is None or not len(res.tips.tips):
             return False
-        reach = res.pre.palm_radius_m + 0.5 * float(np.median(self.shape.finger_lengths))
+        finger = float(np.median(self.shape.finger_lengths))
+        reach = res.pre.palm_radius_m + self.params.stretched_fraction * finger
         dist = np.linalg.norm(np.asarray(res.tips.tips) - res.pre.palm_center, axis=1)
         out = int((dist >= reach).sum())
         return out >= self.params.min_fingers_for_detection
@@ -116,7 +118,8 @@ class ModelTracker:
         clearly a finger stretched out of the palm and not yet reported (the model declined
         to align it), in its pipeline slot if free, else in the nearest free slot."""
         out = tips.copy()
-        reach = res.pre.palm_radius_m + 0.7 * float(np.median(self.shape.finger_lengths))
+        finger = float(np.median(self.shape.finger_lengths))
+        reach = res.pre.palm_radius_m + self.params.reported_fraction * finger
         for f in range(5):
             t = res.fingertips[f]
             if not np.isfinite(t).all() or np.linalg.norm(t - res.pre.palm_center) < reach:
