@@ -21,8 +21,8 @@ class ModelParams:
     bent_length_margin: float = 0.1  # a finger this much shorter than its longest is bent
     min_calibrated_finger_m: float = 0.035  # a calibrated finger is at least this long …
     max_calibrated_finger_m: float = 0.13  # … and at most this
-    max_calibration_frames: int = 5  # frames averaged into one profile
-    calibration_score_margin: float = 0.1  # frames within this of the best score are used
+    max_calibration_frames: int = 9  # frames averaged into one profile
+    calibration_score_margin: float = 0.2  # frames within this of the best score are used
     # global pose (§2.6)
     icp_max_distance_m: float = 0.012  # correspondence distance of the palm ICP
     icp_min_fitness: float = 0.6  # fraction of palm points with a partner
