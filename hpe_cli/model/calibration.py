@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hpe_cli.capture.camera import Camera
-from hpe_cli.model.global_pose import frame_from_axes, palm_points
+from hpe_cli.model.global_pose import frame_from_axes
 from hpe_cli.model.hand_model import FINGERS, PHALANX_TABLE_MM, HandShape, phalanx_lengths
 from hpe_cli.model.params import ModelParams
 from hpe_cli.model.profile import Profile
@@ -205,9 +205,9 @@ def calibrate_frame(
     x_thumb = (tips[0] - pre.palm_center) @ rot[:, 0]
     if (x_thumb > 0) == (hand == "right"):
         rot = frame_from_axes(pre.palm_center - pre.carpus, res.seg.palm_normal)
-    gap = np.minimum(d.depth_m / 0.03, 1.0).mean()
+    gap = np.minimum(d.depth_m / 0.03, 1.0).mean()  # finger gaps 3 cm deep score in full
     score = float(0.5 + 0.5 * gap)
-    out = FrameCalibration(
+    return FrameCalibration(
         index,
         True,
         score,
@@ -221,8 +221,6 @@ def calibrate_frame(
         pre.palm_radius_m,
         d,
     )
-    out.palm = palm_points(res)  # type: ignore[attr-defined]
-    return out
 
 
 def _min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -32,18 +32,6 @@ def frame_from_axes(direction: np.ndarray, up: np.ndarray, keep: str = "z") -> n
     return np.stack([np.cross(y, z), y, z], axis=1)
 
 
-def palm_points(res, max_points: int | None = None) -> np.ndarray:
-    """The frame's palm points (M, 3) m: hand points outside every finger cluster, within the
-    palm circle's radius of the palm centre (the rigid part of the hand)."""
-    seg, pre = res.seg, res.pre
-    pts = seg.points[seg.cluster < 0]
-    near = np.linalg.norm(pts - pre.palm_surface, axis=1) <= 1.1 * pre.palm_radius_m
-    pts = pts[near]
-    if max_points is not None and len(pts) > max_points:
-        pts = pts[np.linspace(0, len(pts) - 1, max_points).astype(np.int64)]
-    return pts
-
-
 def palm_points_near(
     res,
     centre: np.ndarray,
@@ -184,7 +172,7 @@ __all__ = [
     "IcpResult",
     "detected_pose",
     "frame_from_axes",
-    "palm_points",
+    "palm_points_near",
     "register",
     "rotation_angle_deg",
     "template_normals",
