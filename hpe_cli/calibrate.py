@@ -10,7 +10,7 @@ from hpe_cli.model.calibration import FrameCalibration, calibrate_frame, combine
 from hpe_cli.model.params import ModelParams
 from hpe_cli.model.profile import Profile
 from hpe_cli.pipeline.params import Params
-from hpe_cli.pipeline.tracker import FrameResult, Tracker
+from hpe_cli.pipeline.tracker import Tracker
 
 log = logging.getLogger("hpe")
 
@@ -42,11 +42,7 @@ def score_capture(
         for fr in cap:
             if fr.index >= n:
                 break
-            if hints is not None and fr.index not in hints:
-                res = FrameResult("no_hand")
-            else:
-                hint = hints.get(fr.index) if hints else None
-                res = tracker.process(fr.depth_m, hint=hint, missing=fr.missing)
+            res = tracker.process_frame(fr, hints)
             if frame is None or fr.index == frame:
                 cals.append(calibrate_frame(res, cap.camera, hand, model_params, fr.index))
             progress.update()

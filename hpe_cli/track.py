@@ -168,7 +168,7 @@ def run_track(
     static = {"joint_names": np.array(JOINT_NAMES), "skeleton_parents": PARENTS.astype(np.int16)}
     series = dict(TRACK_SERIES)
     mtracker = None
-    if profile is not None and model:
+    if profile is not None:
         from hpe_cli.model.tracking import ModelTracker
 
         mtracker = ModelTracker(profile, model_params)
@@ -192,11 +192,7 @@ def run_track(
     ) as w:
         try:
             for fr in cap:
-                hint = hints.get(fr.index) if hints else None
-                if hints is not None and hint is None:
-                    res = FrameResult("no_hand")
-                else:
-                    res = tracker.process(fr.depth_m, hint=hint, missing=fr.missing)
+                res = tracker.process_frame(fr, hints)
                 rec = record_of(res, fr.timestamp_s, w)
                 if mtracker is not None:
                     mf = mtracker.update(res, fr.timestamp_s)

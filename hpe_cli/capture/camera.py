@@ -29,9 +29,6 @@ class Camera:
     def to_dict(self) -> dict:
         return asdict(self)
 
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict())
-
     @classmethod
     def from_dict(cls, d: dict, source: str = "camera") -> Camera:
         """Build from a mapping; raises HpeError naming `source` on the first problem."""
@@ -102,6 +99,13 @@ class Camera:
         x = (u - np.float32(self.cx)) * z / np.float32(self.fx)
         y = (v - np.float32(self.cy)) * z / np.float32(self.fy)
         return np.stack([x, y, z], axis=-1)
+
+
+def push_along_rays(points: np.ndarray, offset_m: float) -> np.ndarray:
+    """Points (..., 3) m moved `offset_m` farther from the camera along their viewing rays
+    (a visible surface point → a point inside the body behind it)."""
+    p = np.asarray(points, dtype=np.float64)
+    return p * (1.0 + offset_m / np.linalg.norm(p, axis=-1, keepdims=True))
 
 
 # OpenNI/PCL default for the Kinect v1 (Xbox 360) depth camera, 640×480 (reference.md).

@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hpe_cli.capture.camera import Camera
-from hpe_cli.model.global_pose import frame_from_axes
+from hpe_cli.capture.camera import Camera, push_along_rays
+from hpe_cli.model.global_pose import detected_rotation
 from hpe_cli.model.hand_model import FINGERS, PHALANX_TABLE_MM, HandShape, phalanx_lengths
 from hpe_cli.model.params import ModelParams
 from hpe_cli.model.profile import Profile
@@ -120,10 +120,6 @@ def _sphere_entry(
     return start + direction * (-b - np.sqrt(disc))
 
 
-def _push(p: np.ndarray, offset_m: float) -> np.ndarray:
-    return p * (1.0 + offset_m / np.linalg.norm(p, axis=-1, keepdims=True))
-
-
 def calibrate_frame(
     res, camera: Camera, hand: str, params: ModelParams, index: int = 0
 ) -> FrameCalibration:
@@ -155,7 +151,9 @@ def calibrate_frame(
     if np.isnan(z).any():
         return FrameCalibration(index, False, 0.5, "no depth at the knuckles")
     mcps = np.full((5, 3), np.nan)
-    mcps[1:] = _push(camera.unproject(mcp_px[1:, 0], mcp_px[1:, 1], z), params.joint_depth_offset_m)
+    mcps[1:] = push_along_rays(
+        camera.unproject(mcp_px[1:, 0], mcp_px[1:, 1], z), params.joint_depth_offset_m
+    )
     # the web lies distal of the MCP: finger length L = d / (1 − k·PP/L)
     k = params.web_offset_ratio * _PP_RATIO
     chord = tips - mcps
@@ -179,17 +177,17 @@ def calibrate_frame(
     tpath = res.paths[0]
     if tpath is None or len(tpath) < 3:
         return FrameCalibration(index, False, 0.5, "no thumb path")
-    tpath = _push(tpath, params.finger_axis_offset_m)
+    tpath = push_along_rays(tpath, params.finger_axis_offset_m)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tpath, axis=0), axis=1))])
     back = tpath[min(int(np.searchsorted(arc, 0.03)), len(tpath) - 1)]
     axis = (back - tips[0]) / max(np.linalg.norm(back - tips[0]), 1e-9)
-    rel = tips[0] - pre.palm_center
-    b = float(rel @ axis)
-    disc = b * b - (float(rel @ rel) - (params.thumb_mcp_palm_ratio * pre.palm_radius_m) ** 2)
-    if disc < 0 or float(rel @ rel) <= (params.thumb_mcp_palm_ratio * pre.palm_radius_m) ** 2:
+    hit = _sphere_entry(
+        tips[0], axis, pre.palm_center, params.thumb_mcp_palm_ratio * pre.palm_radius_m
+    )
+    if hit is None:
         # the axis misses the palm, or the tip itself lies within it (thumb folded in)
         return FrameCalibration(index, False, 0.5, "thumb does not stretch out of the palm")
-    mcps[0] = tips[0] + axis * (-b - np.sqrt(disc))
+    mcps[0] = hit
     fl[0] = np.linalg.norm(tips[0] - mcps[0])
     if not np.isfinite(fl).all():
         return FrameCalibration(index, False, 0.5, "no depth at the thumb web")
@@ -201,10 +199,7 @@ def calibrate_frame(
             index, False, 0.5, f"{FINGERS[f]} length {fl[f] * 1000:.0f} mm is implausible"
         )
     # initial pose: direction carpus → palm, up = palm normal toward the back of the hand
-    rot = frame_from_axes(pre.palm_center - pre.carpus, -res.seg.palm_normal)
-    x_thumb = (tips[0] - pre.palm_center) @ rot[:, 0]
-    if (x_thumb > 0) == (hand == "right"):
-        rot = frame_from_axes(pre.palm_center - pre.carpus, res.seg.palm_normal)
+    rot = detected_rotation(res, hand)
     gap = np.minimum(d.depth_m / 0.03, 1.0).mean()  # finger gaps 3 cm deep score in full
     score = float(0.5 + 0.5 * gap)
     return FrameCalibration(

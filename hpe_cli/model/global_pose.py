@@ -54,12 +54,12 @@ def palm_points_near(
     return pts
 
 
-def detected_pose(
-    res, hand: str, shape, prev_rotation: np.ndarray | None = None, min_fingers: int = 3
-):
-    """The paper's initial pose from one frame: y = carpus → palm, z = palm normal toward the
-    back of the hand (its sign from the thumb's side when the thumb is seen, else the
-    previous pose, else the palm facing the camera). Position from the palm centre.
+def detected_rotation(
+    res, hand: str, prev_rotation: np.ndarray | None = None, min_fingers: int = 3
+) -> np.ndarray:
+    """The paper's initial orientation from one frame: y = carpus → palm, z = palm normal
+    toward the back of the hand (its sign from the thumb's side when the thumb is seen,
+    else the previous pose, else the palm facing the camera).
 
     With fewer than `min_fingers` fingertips the palm circle drifts onto the folded fingers,
     so y comes from the forearm's axis (the PCA direction of §2.1) instead."""
@@ -81,8 +81,16 @@ def detected_pose(
             rot = frame_from_axes(d, seg.palm_normal, keep)
     elif prev_rotation is not None and rot[:, 2] @ prev_rotation[:, 2] < 0:
         rot = frame_from_axes(d, seg.palm_normal, keep)
-    position = pre.palm_center - rot @ (shape.mirror @ shape.palm_center)
-    return rot, position
+    return rot
+
+
+def detected_pose(
+    res, hand: str, shape, prev_rotation: np.ndarray | None = None, min_fingers: int = 3
+) -> tuple[np.ndarray, np.ndarray]:
+    """`detected_rotation` and the wrist position that puts `shape`'s palm centre on the
+    frame's detected palm centre (camera, m)."""
+    rot = detected_rotation(res, hand, prev_rotation, min_fingers)
+    return rot, res.pre.palm_center - rot @ (shape.mirror @ shape.palm_center)
 
 
 @dataclass
@@ -162,18 +170,12 @@ def _icp(src, tgt, rotation, position, params: ModelParams, estimation, dt_s: fl
     return IcpResult(new_rot, new_pos, float(r.fitness), float(r.inlier_rmse), ok, reason)
 
 
-def rotation_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle (degrees) of the rotation between two rotation matrices."""
-    c = (np.trace(a.T @ b) - 1.0) / 2.0
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
-
-
 __all__ = [
     "IcpResult",
     "detected_pose",
+    "detected_rotation",
     "frame_from_axes",
     "palm_points_near",
     "register",
-    "rotation_angle_deg",
     "template_normals",
 ]

@@ -5,7 +5,6 @@ Every value is physical (metres, degrees, hertz, counts) and independent of the 
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass
 
 
@@ -52,6 +51,3 @@ class ModelParams:
 
     def to_dict(self) -> dict:
         return asdict(self)
-
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), sort_keys=True)

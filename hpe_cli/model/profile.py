@@ -101,16 +101,6 @@ class Profile:
                 raise HpeError(f"{source}: invalid calibration profile at {key}: not finite")
         if not np.isfinite(bones).all() or not np.isfinite(pc).all():
             raise HpeError(f"{source}: invalid calibration profile: lengths must be finite")
-        fl = np.array([d["finger_lengths_m"][f] for f in FINGERS], dtype=np.float64)
-        sums = bones.sum(axis=1)
-        sums[0] = bones[0, 1:].sum()
-        off = np.abs(fl - sums)
-        if (off > 0.001).any():
-            f = FINGERS[int(np.argmax(off))]
-            raise HpeError(
-                f"{source}: finger_lengths_m.{f} ({fl[FINGERS.index(f)]:.4f}) is not the sum of "
-                f"phalanx_lengths_m.{f} ({sums[FINGERS.index(f)]:.4f}); the phalanges are used"
-            )
         dets = np.linalg.det(frames)
         ortho = np.abs(frames @ np.swapaxes(frames, -1, -2) - np.eye(3)).max(axis=(1, 2))
         bad = np.flatnonzero((np.abs(dets - 1) > 1e-3) | (ortho > 1e-3))
@@ -119,6 +109,15 @@ class Profile:
         extra = {"palm_r": float(d["palm"]["radius_m"])} if "radius_m" in d["palm"] else {}
         thickness = float(d["palm"]["thickness_m"])
         shape = HandShape(roots, frames, bones, radii, pc, thickness, side, extra)
+        fl = np.array([d["finger_lengths_m"][f] for f in FINGERS], dtype=np.float64)
+        off = np.abs(fl - shape.finger_lengths)
+        if (off > 0.001).any():
+            i = int(np.argmax(off))
+            raise HpeError(
+                f"{source}: finger_lengths_m.{FINGERS[i]} ({fl[i]:.4f}) is not the sum of "
+                f"phalanx_lengths_m.{FINGERS[i]} ({shape.finger_lengths[i]:.4f}); "
+                "the phalanges are used"
+            )
         return cls(
             shape,
             name=d["name"],

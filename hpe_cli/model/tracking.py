@@ -7,9 +7,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hpe_cli.capture.camera import push_along_rays
 from hpe_cli.model.alignment import CASES, align_hand
 from hpe_cli.model.global_pose import (
     detected_pose,
+    detected_rotation,
     palm_points_near,
     register,
     template_normals,
@@ -100,6 +102,14 @@ class ModelTracker:
         r = 1.1 * self.shape.extra.get("palm_r", res.pre.palm_radius_m)
         return palm_points_near(res, pc, rot[:, 2], r, band, self.params.palm_template_points)
 
+    def _out_of_palm(self, res, tips: np.ndarray, fraction: float) -> np.ndarray:
+        """Which tips (N, 3) lie farther from the palm centre than the palm radius plus
+        `fraction` of a finger (a NaN tip does not)."""
+        finger = float(np.median(self.shape.finger_lengths))
+        reach = res.pre.palm_radius_m + fraction * finger
+        with np.errstate(invalid="ignore"):
+            return np.linalg.norm(tips - res.pre.palm_center, axis=1) >= reach
+
     def _reliable(self, res) -> bool:
         """Whether the frame's own detection can set the pose: enough fingers stretched out
         of the palm (tips farther from the palm centre than the palm radius plus
@@ -107,23 +117,17 @@ class ModelTracker:
         thumb's side. Knuckles of a fist are candidates too, but they lie close to the palm."""
         if res.tips is None or not len(res.tips.tips):
             return False
-        finger = float(np.median(self.shape.finger_lengths))
-        reach = res.pre.palm_radius_m + self.params.stretched_fraction * finger
-        dist = np.linalg.norm(np.asarray(res.tips.tips) - res.pre.palm_center, axis=1)
-        out = int((dist >= reach).sum())
-        return out >= self.params.min_fingers_for_detection
+        out = self._out_of_palm(res, np.asarray(res.tips.tips), self.params.stretched_fraction)
+        return int(out.sum()) >= self.params.min_fingers_for_detection
 
     def _keep_stretched_tips(self, res, tips: np.ndarray) -> np.ndarray:
         """The fingertips to report: the model's assignment, plus each pipeline tip that is
         clearly a finger stretched out of the palm and not yet reported (the model declined
         to align it), in its pipeline slot if free, else in the nearest free slot."""
         out = tips.copy()
-        finger = float(np.median(self.shape.finger_lengths))
-        reach = res.pre.palm_radius_m + self.params.reported_fraction * finger
-        for f in range(5):
+        far = self._out_of_palm(res, res.fingertips, self.params.reported_fraction)
+        for f in np.flatnonzero(far):
             t = res.fingertips[f]
-            if not np.isfinite(t).all() or np.linalg.norm(t - res.pre.palm_center) < reach:
-                continue
             used = np.isfinite(out[:, 0])
             if used.any() and np.linalg.norm(out[used] - t, axis=1).min() < 0.01:
                 continue
@@ -149,9 +153,7 @@ class ModelTracker:
         frame's detected carpus → palm direction."""
         from scipy.spatial.transform import Rotation
 
-        det, _ = detected_pose(
-            res, self.hand, self.shape, rot, self.params.min_fingers_for_detection
-        )
+        det = detected_rotation(res, self.hand, rot, self.params.min_fingers_for_detection)
         z = rot[:, 2]
         y_det = det[:, 1] - z * (det[:, 1] @ z)
         y_det /= np.linalg.norm(y_det)
@@ -259,7 +261,7 @@ class ModelTracker:
         paths = []
         for tip, path in zip(tips, raw, strict=True):
             q = np.concatenate([np.asarray(tip)[None], path[1:]]) if len(path) > 1 else tip[None]
-            q = q * (1.0 + off / np.linalg.norm(q, axis=1, keepdims=True))
+            q = push_along_rays(q, off)
             paths.append(((q - pos) @ rot) @ m)
         return np.array(tips).reshape(-1, 3), paths
 

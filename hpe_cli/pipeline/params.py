@@ -62,9 +62,6 @@ class Params:
     def to_dict(self) -> dict:
         return asdict(self)
 
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict())
-
 
 def _coerce(cls, data: dict, p: Path, where: str = ""):
     """An instance of dataclass `cls` from {name: value}; one-line HpeError naming `p`."""

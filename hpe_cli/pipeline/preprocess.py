@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hpe_cli.capture.camera import Camera
+from hpe_cli.capture.camera import Camera, push_along_rays
 from hpe_cli.pipeline.localise import HandLocation
 from hpe_cli.pipeline.params import Params
 
@@ -43,8 +43,7 @@ def _disc(radius_px: float) -> np.ndarray:
 
 def _push(camera: Camera, u: float, v: float, z: float, offset_m: float) -> np.ndarray:
     """Unproject a surface pixel and move it `offset_m` farther along its viewing ray."""
-    p = camera.unproject(u, v, z)
-    return p * (1.0 + offset_m / np.linalg.norm(p))
+    return push_along_rays(camera.unproject(u, v, z), offset_m)
 
 
 def _restrict_to_free_end(

@@ -76,6 +76,16 @@ class Tracker:
         self.flip_votes = 0
         self.fingerless = 0
 
+    def process_frame(
+        self, frame, hints: dict[int, tuple[float, float, float]] | None = None
+    ) -> FrameResult:
+        """One capture Frame; with `hints` (rough hand positions by frame index, from an
+        external tracker) a frame without one has no hand."""
+        if hints is not None and frame.index not in hints:
+            return FrameResult("no_hand")
+        hint = hints.get(frame.index) if hints else None
+        return self.process(frame.depth_m, hint=hint, missing=frame.missing)
+
     def process(
         self,
         depth_m: np.ndarray,
