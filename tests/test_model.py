@@ -12,6 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from hpe_cli.errors import HpeError
 from hpe_cli.model.alignment import COUPLING, align_finger, align_hand
+from hpe_cli.model.calibration import path_bend_deg
 from hpe_cli.model.global_pose import register, template_normals
 from hpe_cli.model.hand_model import (
     ANGLE_LIMITS,
@@ -271,6 +272,44 @@ def test_calibration_picks_open_frames_and_explains_when_none_qualifies(tmp_path
     r = run("calibrate", str(cap), "-o", str(tmp_path / "q.json"), "--frame", "2")
     assert r.returncode == 2 and "stretched" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "q.json").exists()
+
+
+_BENT_30 = ", ".join(
+    f"{f}_{j} = {a}"
+    for f in ("index", "middle", "ring", "little")
+    for j, a in (("mcp_flex", 10), ("pip_flex", 14), ("dip_flex", 9))
+)
+
+
+def test_calibration_prefers_stretched_fingers_to_slightly_bent_ones(tmp_path):
+    """Fingers bent by about 33° in all (10° + 14° + 9°) are still separated and hardly
+    shorter from MCP to tip, but they are not stretched: the frames used are the open ones."""
+    script = tmp_path / "open-then-bent.toml"
+    keys = [("0.0", ""), ("0.6", ""), ("1.2", _BENT_30), ("2.4", _BENT_30)]
+    script.write_text(
+        "fps = 10\n"
+        + "".join(
+            f'[[key]]\nt = {t}\npose = "open"\n' + (f"angles = {{ {a} }}\n" if a else "")
+            for t, a in keys
+        )
+    )
+    cap = tmp_path / "c"
+    r = run("synth", str(cap), "--script", str(script), "--seed", "71", "-q")
+    assert r.returncode == 0, r.stderr
+    r = run("calibrate", str(cap), "-o", str(tmp_path / "p.json"), "--json")
+    assert r.returncode == 0, r.stderr
+    used = json.loads(r.stdout)["frames_used"]
+    assert used and max(used) < 12  # none from the bent hand (t ≥ 1.2 s)
+
+
+def test_path_bend_measures_a_fingers_flexion():
+    straight = _path(forward_kinematics(SHAPE, _angles(0, 0, 0))[0], 1)
+    bent = _path(forward_kinematics(SHAPE, _angles(10, 14, 9))[0], 1)
+    assert path_bend_deg(straight) < 1.0
+    # the MCP turns the whole path: what bends it are the PIP and DIP (14° + 9°); the
+    # thirds' mean directions see a little less
+    assert 17.0 < path_bend_deg(bent) < 24.0
+    assert np.isnan(path_bend_deg(straight[:4]))
 
 
 @pytest.fixture(scope="module")

@@ -125,6 +125,19 @@ def _path_entry(path: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarr
     return path[i - 1] + t * (path[i] - path[i - 1])
 
 
+def path_bend_deg(path: np.ndarray | None) -> float:
+    """Angle (degrees) between the directions of a centred finger path's distal and proximal
+    thirds (tip first): about 0 for a stretched finger, about its PIP + DIP flexion when bent
+    (a path starts where the finger leaves the palm); NaN for a path too short to tell."""
+    if path is None or len(path) < 6:
+        return float("nan")
+    n = len(path) // 3
+    a = path[n] - path[0]
+    b = path[-1] - path[-1 - n]
+    cos = a @ b / (np.linalg.norm(a) * np.linalg.norm(b))
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+
+
 def calibrate_frame(
     res, camera: Camera, hand: str, params: ModelParams, index: int = 0
 ) -> FrameCalibration:
@@ -200,7 +213,11 @@ def calibrate_frame(
     # initial pose: direction carpus → palm, up = palm normal toward the back of the hand
     rot = detected_rotation(res, hand)
     gap = np.minimum(d.depth_m / 0.03, 1.0).mean()  # finger gaps 3 cm deep score in full
-    score = float(0.5 + 0.5 * gap)
+    # stretched: the median bend of the four fingers' paths (the thumb's path curves into the
+    # palm even when stretched)
+    bend = np.nanmedian([path_bend_deg(res.paths[f]) for f in range(1, 5)])
+    straight = 1.0 - np.clip(bend / params.bent_finger_deg, 0.0, 1.0) if np.isfinite(bend) else 0.5
+    score = float(0.5 + 0.5 * gap * straight)
     return FrameCalibration(
         index,
         True,

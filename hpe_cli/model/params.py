@@ -16,6 +16,7 @@ class ModelParams:
     thumb_mcp_palm_ratio: float = 1.35  # thumb MCP: this × inscribed palm radius from its centre
     web_offset_ratio: float = 0.25  # finger web lies this × proximal phalanx distal of the MCP
     joint_depth_offset_m: float = 0.012  # visible palm surface → MCP joint centres
+    bent_finger_deg: float = 60.0  # a finger path bending this much scores nothing as stretched
     bent_length_margin: float = 0.1  # a finger this much shorter than its longest is bent
     length_outlier_margin: float = 0.2  # … this much over its 75th percentile: misdetected
     min_calibrated_finger_m: float = 0.035  # a calibrated finger is at least this long …
