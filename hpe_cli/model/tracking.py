@@ -82,10 +82,18 @@ class ModelTracker:
             p.smooth_min_cutoff_hz, 2.0 * p.smooth_beta_angle, p.smooth_d_cutoff_hz
         )
 
-    def _init_from_detection(self, res) -> None:
+    def _init_from_detection(self, res, keep_palm: bool = False) -> None:
+        """Pose, palm template and filters from the frame's own detection; with `keep_palm`,
+        the palm centre stays where the tracked pose has it (only the orientation is
+        detected)."""
+        prev_pc = None
+        if keep_palm and self.rotation is not None:
+            prev_pc = palm_center(self.shape, self.rotation, self.position)
         rot, pos = detected_pose(
             res, self.hand, self.shape, self.rotation, self.params.min_fingers_for_detection
         )
+        if prev_pc is not None:
+            pos = prev_pc - rot @ (self.shape.mirror @ self.shape.palm_center)
         self.rotation, self.position = rot, pos
         pts = self._palm_now(res, rot, pos)
         self.template = (pts - pos) @ rot
@@ -233,12 +241,29 @@ class ModelTracker:
         n_fit = sum(q is not None for q in paths)
         if status == "ok" and n_fit < self._n_stretched(res) - 1 and self._could_start(res):
             # the tracked pose leaves two or more stretched fingers unexplained: the hand
-            # moved more than ICP followed; start again from the frame's own detection
-            self._init_from_detection(res)
-            status, note = "reinitialised", f"{n_fit} fingers fit the tracked pose"
-            rot, pos = self.rotation, self.position
-            paths, tips = self._assign(res, rot, pos)
-            n_fit = sum(q is not None for q in paths)
+            # moved more than ICP followed, or turned: try the frame's detected orientation
+            # about the tracked palm centre, and the whole detection (a palm centre drifts
+            # onto fingers that fold); keep the one that explains the most fingers, the
+            # tracked palm centre on a tie, if it explains two more than the tracked pose
+            # (one more is as likely a false candidate that happens to fit)
+            rot_d, pos_d = detected_pose(
+                res, self.hand, self.shape, rot, self.params.min_fingers_for_detection
+            )
+            pc = palm_center(self.shape, rot, pos)
+            pos_k = pc - rot_d @ (self.shape.mirror @ self.shape.palm_center)
+            best = None
+            for keep_palm, p_c in ((True, pos_k), (False, pos_d)):
+                paths_c, tips_c = self._assign(res, rot_d, p_c)
+                n_c = sum(q is not None for q in paths_c)
+                if n_c > (n_fit + 1 if best is None else best[0]):
+                    best = (n_c, keep_palm, p_c, paths_c, tips_c)
+            if best is not None:
+                n_c, keep_palm, pos, paths, tips = best
+                self._init_from_detection(res, keep_palm=keep_palm)
+                status = "reinitialised"
+                what = "orientation" if keep_palm else "pose"
+                note = f"{n_fit} fingers fit the tracked pose, {n_c} the detected {what}"
+                rot, n_fit = rot_d, n_c
         if fresh and n_fit < p.min_fingers_for_detection:
             # a fresh start must show a hand: enough fingertips that fit the model's chains
             self._reset()
