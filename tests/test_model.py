@@ -1,6 +1,7 @@
 """The model stages (§2.5–2.6) against ground truth: alignment cases, coupling, cones, ICP,
 profiles, calibration, and `hpe calibrate` / `hpe track` with the model."""
 
+import dataclasses
 import json
 
 import h5py
@@ -125,6 +126,27 @@ def test_icp_recovers_a_known_rigid_motion():
     ang = np.degrees(np.arccos(np.clip((np.trace(res.rotation.T @ r1) - 1) / 2, -1, 1)))
     assert ang < 1.0
     assert np.linalg.norm(res.position - p1) < 0.002
+
+
+def test_icp_refuses_a_turn_faster_than_a_hand_turns():
+    """A palm tilted 10° between two frames 1/30 s apart (300°/s) is refused when hands are
+    taken to turn at most 180°/s, with the reason; 0.2 s apart (50°/s) the same tilt is
+    taken. ICP itself recovers the tilt either way."""
+    rng = np.random.default_rng(7)
+    template = _palm_cloud(rng)
+    r0 = Rotation.from_euler("xyz", [180, 0, 0], degrees=True).as_matrix()
+    p0 = np.array([0.0, 0.0, 0.6])
+    tilt = Rotation.from_euler("y", 10, degrees=True).as_matrix()
+    centre = r0 @ template.mean(axis=0) + p0
+    r1, p1 = tilt @ r0, tilt @ (p0 - centre) + centre
+    seen = _palm_cloud(rng) @ r1.T + p1
+    params = dataclasses.replace(ModelParams(), icp_max_turn_deg_s=180.0)
+    normals = template_normals(template)
+    fast = register(template, seen, r0, p0, params, normals, dt_s=1 / 30)
+    assert not fast.ok and "turned" in fast.reason
+    slow = register(template, seen, r0, p0, params, normals, dt_s=0.2)
+    assert slow.ok, slow.reason
+    assert np.linalg.norm(slow.position - p1) < 0.002
 
 
 def test_icp_reports_a_bad_fit():

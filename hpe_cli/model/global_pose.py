@@ -126,8 +126,9 @@ def register(
 
     With the template's normals, point to plane (it converges on a smooth palm where point
     to point crawls); a point-to-plane solve that slides the palm farther than
-    `icp_max_speed_m_s` × `dt_s` (a small, flat patch leaves it free along the plane) is
-    redone point to point."""
+    `icp_max_speed_m_s` × `dt_s`, or turns it faster than `icp_max_turn_deg_s` (a small,
+    flat patch leaves it free along the plane and about its normal), is redone point to
+    point; a step that still does is not taken."""
     import open3d as o3d
 
     reg = o3d.pipelines.registration
@@ -163,10 +164,13 @@ def _icp(src, tgt, rotation, position, params: ModelParams, estimation, dt_s: fl
     new_rot = inv_r @ rotation
     new_pos = inv_r @ position + inv_t
     step = float(np.linalg.norm(new_pos - position))
+    turn = float(np.degrees(np.arccos(np.clip((np.trace(inv_r) - 1.0) / 2.0, -1.0, 1.0))))
     ok = r.fitness >= params.icp_min_fitness and r.inlier_rmse <= params.icp_max_rmse_m
     reason = "" if ok else f"ICP fitness {r.fitness:.2f}, rmse {r.inlier_rmse * 1000:.1f} mm"
     if ok and step > params.icp_max_speed_m_s * dt_s:
         ok, reason = False, f"ICP moved the palm {step * 1000:.0f} mm in one frame"
+    elif ok and turn > params.icp_max_turn_deg_s * dt_s:
+        ok, reason = False, f"ICP moved (turned) the palm {turn:.0f}° in one frame"
     return IcpResult(new_rot, new_pos, float(r.fitness), float(r.inlier_rmse), ok, reason)
 
 

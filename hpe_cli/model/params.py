@@ -28,6 +28,7 @@ class ModelParams:
     icp_min_fitness: float = 0.6  # fraction of palm points with a partner
     icp_max_rmse_m: float = 0.006  # residual above this → re-initialise
     icp_max_speed_m_s: float = 0.6  # an ICP step faster than this is a slide (or a jump)
+    icp_max_turn_deg_s: float = 360.0  # … or turning faster than this (a slip onto fingers)
     max_palm_disagreement_m: float = 0.06  # ICP palm centre vs detected palm centre
     detection_gain: float = 0.3  # per frame, pull of the detected turn about the palm normal
     palm_band_m: float = 0.01  # palm points lie within this of the palm's surfaces
