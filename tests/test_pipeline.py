@@ -101,6 +101,37 @@ def test_tip_joint_is_the_centre_of_the_fingertips_rounded_end(distance, scale):
     assert np.nanmax(np.abs(radius)) < 0.001
 
 
+@pytest.mark.parametrize("distance,scale", [(0.5, 1.0), (0.7, 1.15)])
+def test_centred_paths_lie_near_the_bone_axis_in_depth(distance, scale):
+    """On ideal depth the centred paths, moved behind the visible surface by (2/π) × the
+    finger's radius, lie within 3.2 mm of the true bone axis in depth (median over all
+    fingers) and within 5 mm for each finger; a fixed 5 mm left them 3.4–4.4 mm in front
+    (6.4 mm for the middle finger of a large hand)."""
+    from hpe_cli.model.hand_model import CHAINS
+
+    shape = HandShape.default(scale=scale, side="right")
+    tr = Tracker(KINECT_V1, Params(), "right")
+    dz: dict[int, list[np.ndarray]] = {f: [] for f in range(5)}
+    for fr in _ideal("calibration", (0, 10, 20), shape, distance, 1):
+        r = tr.process(fr.depth_m)
+        j = fr.truth["joints"]
+        for f in range(5):
+            p = r.paths[f]
+            if p is None:
+                continue
+            c = j[CHAINS[f]]
+            a, b = c[:-1], c[1:]  # the chain's three bones
+            ab = b - a
+            t = np.clip(np.einsum("nkd,kd->nk", p[:, None] - a, ab) / (ab * ab).sum(1), 0, 1)
+            off = p[:, None] - (a + t[..., None] * ab)  # (N, 3 bones, 3)
+            near = np.argmin(np.linalg.norm(off, axis=2), axis=1)
+            dz[f].append(off[np.arange(len(p)), near, 2])
+    per = {f: np.median(np.concatenate(v)) for f, v in dz.items() if v}
+    assert len(per) == 5
+    assert abs(np.median(np.concatenate([np.concatenate(v) for v in dz.values()]))) < 0.0032
+    assert max(abs(v) for v in per.values()) < 0.005, per
+
+
 def _ideal(script, indices, shape, distance, seed):
     """Frames `indices` of a shipped script, rendered without the sensor's errors."""
     track = sample_script(load_script(script)[0])

@@ -20,8 +20,9 @@ class Fingertips:
     `extremity` (K, 3) m: the geodesic maximum on the surface; `geodesic_m` (K,);
     `cluster` (K,) the finger cluster of each; `paths`: K arrays (M, 3) m, the centred
     geodesic path from the tip to the palm centre, moved from the visible surface onto the
-    finger's axis (`finger_axis_offset_m` along the viewing rays). `labels` (N,): the
-    segmentation's clusters with those of two touching fingers split in two (None: unchanged).
+    finger's axis ((2/π) × the finger's radius along the viewing rays, see Params).
+    `labels` (N,): the segmentation's clusters with those of two touching fingers split in
+    two (None: unchanged).
     `radius_m` (K,): each fingertip's measured radius (NaN where not measured).
     """
 
@@ -180,6 +181,12 @@ def find_fingertips(
             tip, radius = push_along_rays(pts[t], params.finger_radius_m), float("nan")
         else:
             tip, radius = _tip_joint(pre, camera, seg.pixels[t], cpath, params)
+        # the bone axis lies (2/π)·r behind the centroid of the visible half of a finger of
+        # radius r; the proximal bones are `finger_taper` × the fingertip's radius
+        r_axis = params.finger_taper * (params.finger_radius_m if np.isnan(radius) else radius)
+        extra = 2.0 / np.pi * r_axis - params.finger_axis_offset_m
+        if extra > 0:
+            paths[-1] = push_along_rays(cpath, extra)
         tips.append(tip)
         radii.append(radius)
     split = None if lab is seg.cluster else lab

@@ -56,7 +56,8 @@ class Params:
     finger_radius_m: float = 0.008  # fingertip radius where it cannot be measured …
     min_finger_radius_m: float = 0.006  # … and the range of measured ones (adult fingertips
     max_finger_radius_m: float = 0.010  # are 12–20 mm wide)
-    finger_axis_offset_m: float = 0.005  # centred finger path (visible surface) → bone axis
+    finger_axis_offset_m: float = 0.005  # centred path → bone axis: at least this, and …
+    finger_taper: float = 1.25  # … (2/π) × this × the fingertip radius (proximal bones' radius)
     max_tips: int = 5
     # identity
     thumb_min_gap_deg: float = 25.0  # the thumb is set apart from the fingers by at least this
