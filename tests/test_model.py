@@ -277,18 +277,26 @@ def test_hpe_calibrate_writes_a_valid_profile(open_hands, tmp_path):
     assert r.returncode == 2 and "exists already" in r.stderr
 
 
-def test_calibration_picks_open_frames_and_explains_when_none_qualifies(tmp_path):
-    script = tmp_path / "fist-open.toml"
-    script.write_text(
-        'fps = 10\n[[key]]\nt = 0.0\npose = "fist"\n[[key]]\nt = 0.6\npose = "fist"\n'
-        '[[key]]\nt = 1.0\npose = "open"\n[[key]]\nt = 1.4\npose = "open"\n'
-    )
+def _calibrated_on(tmp_path, script: str, seed: int):
+    """`hpe synth` of a pose script (TOML text), then `hpe calibrate --json` on it: the
+    capture and the frames the profile used."""
+    path = tmp_path / "script.toml"
+    path.write_text(script)
     cap = tmp_path / "c"
-    r = run("synth", str(cap), "--script", str(script), "--seed", "63", "-q")
+    r = run("synth", str(cap), "--script", str(path), "--seed", str(seed), "-q")
     assert r.returncode == 0, r.stderr
     r = run("calibrate", str(cap), "-o", str(tmp_path / "p.json"), "--json")
     assert r.returncode == 0, r.stderr
-    used = json.loads(r.stdout)["frames_used"]
+    return cap, json.loads(r.stdout)["frames_used"]
+
+
+def test_calibration_picks_open_frames_and_explains_when_none_qualifies(tmp_path):
+    cap, used = _calibrated_on(
+        tmp_path,
+        'fps = 10\n[[key]]\nt = 0.0\npose = "fist"\n[[key]]\nt = 0.6\npose = "fist"\n'
+        '[[key]]\nt = 1.0\npose = "open"\n[[key]]\nt = 1.4\npose = "open"\n',
+        63,
+    )
     assert used and min(used) >= 9  # only frames of the open hand
     # a fist only: no frame qualifies, and the message says what to do
     r = run("calibrate", str(cap), "-o", str(tmp_path / "q.json"), "--frame", "2")
@@ -306,21 +314,12 @@ _BENT_30 = ", ".join(
 def test_calibration_prefers_stretched_fingers_to_slightly_bent_ones(tmp_path):
     """Fingers bent by about 33° in all (10° + 14° + 9°) are still separated and hardly
     shorter from MCP to tip, but they are not stretched: the frames used are the open ones."""
-    script = tmp_path / "open-then-bent.toml"
     keys = [("0.0", ""), ("0.6", ""), ("1.2", _BENT_30), ("2.4", _BENT_30)]
-    script.write_text(
-        "fps = 10\n"
-        + "".join(
-            f'[[key]]\nt = {t}\npose = "open"\n' + (f"angles = {{ {a} }}\n" if a else "")
-            for t, a in keys
-        )
+    script = "fps = 10\n" + "".join(
+        f'[[key]]\nt = {t}\npose = "open"\n' + (f"angles = {{ {a} }}\n" if a else "")
+        for t, a in keys
     )
-    cap = tmp_path / "c"
-    r = run("synth", str(cap), "--script", str(script), "--seed", "71", "-q")
-    assert r.returncode == 0, r.stderr
-    r = run("calibrate", str(cap), "-o", str(tmp_path / "p.json"), "--json")
-    assert r.returncode == 0, r.stderr
-    used = json.loads(r.stdout)["frames_used"]
+    _, used = _calibrated_on(tmp_path, script, 71)
     assert used and max(used) < 12  # none from the bent hand (t ≥ 1.2 s)
 
 
