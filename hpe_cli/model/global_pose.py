@@ -101,6 +101,7 @@ class IcpResult:
     rmse_m: float
     ok: bool
     reason: str = ""
+    slipped: bool = False  # a good fit that moved or turned the palm faster than a hand
 
 
 def template_normals(template_hand: np.ndarray, radius_m: float = 0.015) -> np.ndarray:
@@ -139,7 +140,7 @@ def register(
         tgt.normals = vec(normals_hand @ rotation.T)
         est = reg.TransformationEstimationPointToPlane()
         res = _icp(src, tgt, rotation, position, params, est, dt_s)
-        if res.ok or "moved" not in res.reason:
+        if res.ok or not res.slipped:
             return res
     est = reg.TransformationEstimationPointToPoint()
     return _icp(src, tgt, rotation, position, params, est, dt_s)
@@ -167,11 +168,12 @@ def _icp(src, tgt, rotation, position, params: ModelParams, estimation, dt_s: fl
     turn = float(np.degrees(np.arccos(np.clip((np.trace(inv_r) - 1.0) / 2.0, -1.0, 1.0))))
     ok = r.fitness >= params.icp_min_fitness and r.inlier_rmse <= params.icp_max_rmse_m
     reason = "" if ok else f"ICP fitness {r.fitness:.2f}, rmse {r.inlier_rmse * 1000:.1f} mm"
+    slipped = False
     if ok and step > params.icp_max_speed_m_s * dt_s:
-        ok, reason = False, f"ICP moved the palm {step * 1000:.0f} mm in one frame"
+        ok, slipped, reason = False, True, f"ICP moved the palm {step * 1000:.0f} mm in one frame"
     elif ok and turn > params.icp_max_turn_deg_s * dt_s:
-        ok, reason = False, f"ICP moved (turned) the palm {turn:.0f}° in one frame"
-    return IcpResult(new_rot, new_pos, float(r.fitness), float(r.inlier_rmse), ok, reason)
+        ok, slipped, reason = False, True, f"ICP turned the palm {turn:.0f}° in one frame"
+    return IcpResult(new_rot, new_pos, float(r.fitness), float(r.inlier_rmse), ok, reason, slipped)
 
 
 __all__ = [
