@@ -161,6 +161,25 @@ def test_a_finger_curled_toward_the_camera_has_its_tip_at_the_front():
     assert max(errs) < 0.005, np.round(np.array(errs) * 1000, 1)
 
 
+@pytest.mark.parametrize("hand", ["left", "right"])
+def test_a_pointing_finger_beyond_the_projectors_shadow_is_the_hands(hand):
+    """Pointing with the left hand, the folded fingers in front of the index cast the
+    projector's shadow (7.5 cm to the camera's right) across its base: the index is a
+    component of its own. It is the hand's, and its tip is found within 10 mm; cut off
+    (no gap bridged), it was lost in every frame."""
+    import dataclasses
+
+    point = 'fps = 10\n[[key]]\nt = 0.0\npose = "point"\n[[key]]\nt = 0.3\npose = "point"\n'
+    frames = _frames(parse_script(point, "inline"), 2, 2, 0.6, 1.0, hand)
+    for gap, found in ((None, True), (0.0, hand == "right")):
+        params = Params() if gap is None else dataclasses.replace(Params(), max_shadow_gap_m=gap)
+        tr = Tracker(KINECT_V1, params, hand)
+        for fr in frames:
+            r = tr.process(fr.depth_m)
+            d = np.linalg.norm(r.tips.tips - fr.truth["joints"][8], axis=1).min()
+            assert (d < 0.01) == found, (gap, d)
+
+
 def test_frames_without_a_hand_and_missing_frames():
     tr = Tracker(KINECT_V1, Params(), "right")
     assert tr.process(np.zeros((480, 640), np.float32)).status == "no_hand"

@@ -29,6 +29,7 @@ class Params:
     roi_half_size_m: float = 0.16  # half the side of the square region of interest
     hand_depth_band_m: float = 0.14  # depth threshold behind the nearest hand point
     closing_radius_m: float = 0.004  # morphological closing structuring element
+    max_shadow_gap_m: float = 0.01  # a part this close to the hand, across a shadow, is the hand's
     hand_reach_m: float = 0.16  # the palm centre lies within this of the arm's free end
     min_palm_radius_m: float = 0.02  # inscribed palm circle of a small hand …
     max_palm_radius_m: float = 0.065  # … and of a large one (a head is larger)

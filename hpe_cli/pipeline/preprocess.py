@@ -212,8 +212,12 @@ def _preprocess(
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), 8)
     if n <= 1:
         return None
-    mask = labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     px_per_m = camera.fx / loc.z
+    main = (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
+    # a finger in front of another casts the projector's shadow across it: the part beyond
+    # the shadow is a component of its own, a shadow's width away
+    near = cv2.dilate(main, _disc(params.max_shadow_gap_m * px_per_m)).astype(bool)
+    mask = np.isin(labels, np.unique(labels[near & mask]))
     m8 = cv2.morphologyEx(
         mask.astype(np.uint8), cv2.MORPH_CLOSE, _disc(params.closing_radius_m * px_per_m)
     )
