@@ -41,7 +41,7 @@ def main() -> None:
     pipe, model, total = [], [], []
     for _ in range(2):
         tracker = Tracker(cap.camera, Params())
-        mt = ModelTracker(profile)
+        mt = ModelTracker(profile, camera=cap.camera)
         for fr in frames:
             t0 = time.perf_counter()
             res = tracker.process(fr.depth_m)

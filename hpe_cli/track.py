@@ -171,7 +171,7 @@ def run_track(
     if profile is not None:
         from hpe_cli.model.tracking import ModelTracker
 
-        mtracker = ModelTracker(profile, model_params)
+        mtracker = ModelTracker(profile, model_params, cap.camera)
         series.update(MODEL_SERIES)
         attrs.update(
             profile=profile.to_dict(),

@@ -12,7 +12,7 @@ from conftest import run_hpe as run
 from scipy.spatial.transform import Rotation
 
 from hpe_cli.errors import HpeError
-from hpe_cli.model.alignment import COUPLING, align_finger, align_hand
+from hpe_cli.model.alignment import CASES, COUPLING, align_finger, align_hand
 from hpe_cli.model.calibration import path_bend_deg
 from hpe_cli.model.global_pose import register, template_normals
 from hpe_cli.model.hand_model import (
@@ -389,6 +389,32 @@ def test_tracking_recovers_after_the_hand_returns(tracked):
 
 
 @pytest.mark.skipif(not SR305_OPEN.is_dir(), reason="shared SR305 data not present")
+def test_fingers_folded_out_of_sight_curl_to_fit_the_depth(tmp_path):
+    """Pointing: middle, ring and little fold into the palm and no path shows them. Curled
+    until they agree with the depth where they would be, their joints come 25 % or more
+    closer to the truth than when they only relax toward a rest pose."""
+    script = tmp_path / "point.toml"
+    keys = [("0.0", "open"), ("0.8", "open"), ("1.6", "point"), ("2.6", "point")]
+    script.write_text("fps = 10\n" + "".join(f'[[key]]\nt = {t}\npose = "{p}"\n' for t, p in keys))
+    cap = tmp_path / "c"
+    r = run("synth", str(cap), "--script", str(script), "--seed", "81", "-q")
+    assert r.returncode == 0, r.stderr
+    off = tmp_path / "off.json"
+    off.write_text('{"model": {"hidden_fit": false}}')
+    err = {}
+    for name, extra in {"fit": [], "rest": ["--params", str(off)]}.items():
+        out = tmp_path / f"{name}.h5"
+        r = run("track", str(cap), "-o", str(out), "-q", *extra)
+        assert r.returncode == 0, r.stderr
+        with h5py.File(out) as f, h5py.File(cap / "ground_truth.h5") as gt:
+            held = slice(16, None)  # the pointing hand
+            e = np.linalg.norm(f["joints"][held, 9:] - gt["joints"][held, 9:], axis=2)
+            err[name] = float(e.mean())
+            if name == "fit":
+                assert (f["alignment_case"][held, 2:] == CASES.index("hidden")).mean() > 0.6
+    assert err["fit"] < 0.75 * err["rest"], err
+
+
 def test_real_sr305_open_palms_with_the_model(tmp_path):
     """Another sensor, a real hand: `track` calibrates on the frames themselves, finds the
     hand and five fingertips in each of the eight open-palm frames, and the model's bones

@@ -7,6 +7,9 @@ bone's length (case 1), at the path's end when the path is shorter than the rest
 chain (case 2a), and the joints after that follow the coupling θ_next = 2/3 · θ_prev of
 Lin et al. (case 2b). Every angle is then mapped onto its range (the cone constraint), and
 the next joint is placed by forward kinematics, so bones keep their lengths.
+
+A finger with no path is not seen on its own: `hidden_curl` curls it (MCP, PIP and DIP
+together, DIP = 2/3 PIP) until it agrees with the depth image where it would be.
 """
 
 from __future__ import annotations
@@ -15,10 +18,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hpe_cli.model.hand_model import ANGLE_LIMITS, HandShape, _rot_x, _rot_z
+from hpe_cli.model.hand_model import (
+    ANGLE_LIMITS,
+    CHAINS,
+    HandShape,
+    _rot_x,
+    _rot_z,
+    forward_kinematics,
+)
 
 COUPLING = 2.0 / 3.0  # θ_DIP = 2/3 · θ_PIP (Lin, Wu & Huang 2000)
-CASES = ("none", "case1", "case2a", "case2b")
+CASES = ("none", "case1", "case2a", "case2b", "hidden")
 
 
 @dataclass
@@ -125,4 +135,73 @@ def align_hand(
     return np.concatenate([o.angles for o in out]), out
 
 
-__all__ = ["CASES", "COUPLING", "FingerAlignment", "align_finger", "align_hand", "target_on_path"]
+def curl_angles(f: int, curl: np.ndarray, abduction: float) -> np.ndarray:
+    """Chain angles (N, 4) rad of finger f (1–4) for curls (N,) in 0 (stretched) … 1 (MCP and
+    PIP at their largest flexion, DIP = 2/3 PIP), at the given abduction."""
+    lim = ANGLE_LIMITS[4 * f : 4 * f + 4]
+    curl = np.asarray(curl, dtype=np.float64)
+    a = np.zeros(curl.shape + (4,))
+    a[..., 0] = curl * lim[0, 1]
+    a[..., 1] = abduction
+    a[..., 2] = curl * lim[2, 1]
+    a[..., 3] = COUPLING * a[..., 2]
+    return np.clip(a, lim[:, 0], lim[:, 1])
+
+
+def hidden_curl(
+    shape: HandShape,
+    f: int,
+    prev: np.ndarray,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    depth_m: np.ndarray,
+    mask: np.ndarray,
+    project,
+    steps: int,
+    tolerance_m: float,
+    miss_m: float,
+    prior_m: float,
+) -> tuple[np.ndarray, float]:
+    """The chain angles (4,) rad of finger f (1–4), seen by the segmentation in no path, that
+    best agree with the depth image, and their cost (m).
+
+    Candidate curls (`steps`, from stretched to fist, abduction kept from `prev`) are posed
+    with the global pose; points along the three bones are projected (`project`: camera
+    points (..., 3) → pixel coordinates (..., 2) of `depth_m`). A point off the hand `mask`
+    costs `miss_m` (the finger would be seen there); on it, a finger surface (a bone's radius
+    in front of its axis) more than `tolerance_m` in front of the observed depth costs that
+    much (up to `miss_m`), one behind it is occluded and costs nothing. The mean cost plus
+    `prior_m` per unit of curl away from `prev` picks the curl."""
+    curls = np.linspace(0.0, 1.0, steps)
+    chain = curl_angles(f, curls, float(prev[1]))
+    angles = np.zeros((steps, 20))
+    angles[:, 4 * f : 4 * f + 4] = chain
+    joints, _ = forward_kinematics(shape, angles, rotation, position)
+    c = joints[:, CHAINS[f]]  # (steps, 4, 3): root … tip
+    t = (np.arange(4) + 1.0) / 4.0
+    pts = c[:, :-1, None] + t[None, None, :, None] * (c[:, 1:, None] - c[:, :-1, None])
+    front = pts[..., 2] - shape.radii[f][None, :, None]  # (steps, 3 bones, 4)
+    px = project(pts)
+    px = np.rint(np.where(np.isfinite(px), px, -1.0)).astype(np.int64)
+    h, w = mask.shape
+    inside = (px[..., 0] >= 0) & (px[..., 0] < w) & (px[..., 1] >= 0) & (px[..., 1] < h)
+    u, v = np.clip(px[..., 0], 0, w - 1), np.clip(px[..., 1], 0, h - 1)
+    on_hand = inside & mask[v, u] & (pts[..., 2] > 0)
+    ahead = depth_m[v, u] - front - tolerance_m
+    cost = np.where(on_hand, np.clip(ahead, 0.0, miss_m), miss_m).mean(axis=(1, 2))
+    was = float(np.clip(prev[2] / ANGLE_LIMITS[4 * f + 2, 1], 0.0, 1.0))
+    cost = cost + prior_m * np.abs(curls - was)
+    k = int(np.argmin(cost))
+    return chain[k], float(cost[k])
+
+
+__all__ = [
+    "CASES",
+    "COUPLING",
+    "FingerAlignment",
+    "align_finger",
+    "align_hand",
+    "curl_angles",
+    "hidden_curl",
+    "target_on_path",
+]

@@ -41,6 +41,12 @@ class ModelParams:
     palm_template_points: int = 600  # palm points kept for ICP
     # alignment
     relax_frames: int = 4  # an unmeasured finger relaxes to rest over about this many frames
+    hidden_fit: bool = True  # … or curls to fit the depth where it is hidden (fingers 1–4)
+    hidden_curl_steps: int = 12  # curls tried, stretched … fist
+    hidden_depth_tolerance_m: float = 0.006  # a finger this much in front of the depth is seen
+    hidden_miss_m: float = 0.02  # cost of a finger point where no hand is seen
+    hidden_prior_m: float = 0.003  # cost per unit of curl away from the previous frame's
+    hidden_gain: float = 0.5  # per frame, pull toward the fitted curl
     max_reach_excess_m: float = 0.02  # a tip farther than chain length + this is not its finger
     identity_continuity: float = 0.5  # weight of the change of abduction in the identity cost
     max_identity_cost_rad: float = 0.5  # a candidate fits no finger worse than this

@@ -4,10 +4,11 @@ and re-initialisation, kinematic alignment of the chains, cone constraints, smoo
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hpe_cli.model.alignment import CASES, align_hand
+from hpe_cli.model.alignment import CASES, align_hand, hidden_curl
 from hpe_cli.model.global_pose import (
     detected_pose,
     detected_rotation,
@@ -19,6 +20,9 @@ from hpe_cli.model.hand_model import ANGLE_LIMITS, clamp_angles, forward_kinemat
 from hpe_cli.model.params import ModelParams
 from hpe_cli.model.profile import Profile
 from hpe_cli.model.smoothing import OneEuro, smooth_rotation
+
+if TYPE_CHECKING:
+    from hpe_cli.capture.camera import Camera
 
 # The rest of a finger that is not seen (degrees, ANGLE_NAMES order). The segmentation finds
 # every finger that reaches out of the palm, so a finger it misses is folded into the palm
@@ -57,8 +61,12 @@ class ModelFrame:
 class ModelTracker:
     """Carries the model from frame to frame for one calibrated hand."""
 
-    def __init__(self, profile: Profile, params: ModelParams | None = None) -> None:
+    def __init__(
+        self, profile: Profile, params: ModelParams | None = None, camera: Camera | None = None
+    ) -> None:
+        """`camera` (the capture's) lets a finger that is not seen curl to fit the depth."""
         self.profile = profile
+        self.camera = camera
         self.shape = profile.shape
         self.hand = profile.hand
         self.params = params or ModelParams()
@@ -271,18 +279,42 @@ class ModelTracker:
         angles, al = align_hand(self.shape, paths, self.angles)
         tips = self._keep_stretched_tips(res, tips)
         measured = np.array([a.case != "none" for a in al])
+        cases = np.array([CASES.index(a.case) for a in al], dtype=np.uint8)
         decay = 1.0 / max(p.relax_frames, 1)
         for f in np.flatnonzero(~measured):
             s = slice(4 * f, 4 * f + 4)
-            angles[s] = self.angles[s] + decay * (self.relaxed[s] - self.angles[s])
+            target, gain = self.relaxed[s], decay
+            if f > 0 and p.hidden_fit and self.camera is not None:
+                target, gain = self._hidden(res, f, rot, pos), p.hidden_gain
+                cases[f] = CASES.index("hidden")
+            angles[s] = self.angles[s] + gain * (target - self.angles[s])
         self.angles = angles
         if p.smoothing:
             angles = np.clip(self.f_angles(angles, t_s), ANGLE_LIMITS[:, 0], ANGLE_LIMITS[:, 1])
             pos = self.f_pos(pos, t_s)
             rot = smooth_rotation(self.f_rot, rot, t_s)
         joints, _ = forward_kinematics(self.shape, angles, rot, pos)
-        cases = np.array([CASES.index(a.case) for a in al], dtype=np.uint8)
         return ModelFrame(status, joints, angles, rot, pos, measured, cases, fit, rmse, note, tips)
+
+    def _hidden(self, res, f: int, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """Chain angles (4,) of finger f, seen in no path, curled to fit the frame's depth."""
+        p, cam, pre = self.params, self.camera, res.pre
+        origin = np.array(pre.roi[:2], dtype=np.float64)
+        chain, _ = hidden_curl(
+            self.shape,
+            f,
+            self.angles[4 * f : 4 * f + 4],
+            rot,
+            pos,
+            pre.depth,
+            pre.mask,
+            lambda q: cam.project(q) - origin,
+            p.hidden_curl_steps,
+            p.hidden_depth_tolerance_m,
+            p.hidden_miss_m,
+            p.hidden_prior_m,
+        )
+        return chain
 
     def _candidates(self, res, rot: np.ndarray, pos: np.ndarray):
         """Fingertip candidates (tip joints, camera m) and their paths (on the finger's axis)
