@@ -213,11 +213,20 @@ def _preprocess(
     if n <= 1:
         return None
     px_per_m = camera.fx / loc.z
-    main = (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
-    # a finger in front of another casts the projector's shadow across it: the part beyond
-    # the shadow is a component of its own, a shadow's width away
-    near = cv2.dilate(main, _disc(params.max_shadow_gap_m * px_per_m)).astype(bool)
-    mask = np.isin(labels, np.unique(labels[near & mask]))
+    area = stats[:, cv2.CC_STAT_AREA]
+    big = 1 + int(np.argmax(area[1:]))
+    main = labels == big
+    gap_px = params.max_shadow_gap_m * px_per_m
+    others = area >= gap_px**2  # a finger's part, not a speck
+    others[[0, big]] = False
+    if others.any():
+        # a finger in front of another casts the projector's shadow across it: the part
+        # beyond the shadow is a component of its own, a shadow's width away
+        near = cv2.dilate(main.astype(np.uint8), _disc(gap_px)).astype(bool)
+        keep = np.zeros(n, dtype=bool)
+        keep[labels[near & mask]] = True
+        main = (keep & (others | (np.arange(n) == big)))[labels]
+    mask = main
     m8 = cv2.morphologyEx(
         mask.astype(np.uint8), cv2.MORPH_CLOSE, _disc(params.closing_radius_m * px_per_m)
     )
