@@ -34,6 +34,7 @@ class ModelParams:
     palm_band_m: float = 0.01  # palm points lie within this of the palm's surfaces
     min_palm_points: int = 40  # fewer palm points than this: no ICP
     min_fingers_for_detection: int = 3  # fewer tips: the detected pose is not trusted
+    min_fingers_to_override: int = 4  # … it replaces a tracked pose explaining this many
     stretched_fraction: float = 0.5  # a tip this × finger length beyond the palm circle is out
     reported_fraction: float = 0.7  # … this far out, a tip is reported even if not aligned
     max_palm_radius_change: float = 0.2  # a (re)start needs the calibrated palm radius ±20 %

@@ -253,7 +253,8 @@ class ModelTracker:
             # about the tracked palm centre, and the whole detection (a palm centre drifts
             # onto fingers that fold); keep the one that explains the most fingers, the
             # tracked palm centre on a tie, if it explains two more than the tracked pose
-            # (one more is as likely a false candidate that happens to fit)
+            # (one more is as likely a false candidate that happens to fit) and most of a
+            # hand (a few stretched fingers, knuckles among them, also fit a wrong turn)
             rot_d, pos_d = detected_pose(
                 res, self.hand, self.shape, rot, self.params.min_fingers_for_detection
             )
@@ -263,7 +264,9 @@ class ModelTracker:
             for keep_palm, p_c in ((True, pos_k), (False, pos_d)):
                 paths_c, tips_c = self._assign(res, rot_d, p_c)
                 n_c = sum(q is not None for q in paths_c)
-                if n_c > (n_fit + 1 if best is None else best[0]):
+                if n_c >= p.min_fingers_to_override and n_c > (
+                    n_fit + 1 if best is None else best[0]
+                ):
                     best = (n_c, keep_palm, p_c, paths_c, tips_c)
             if best is not None:
                 n_c, keep_palm, pos, paths, tips = best
