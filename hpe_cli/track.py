@@ -102,7 +102,7 @@ def auto_profile(
     cap: Capture,
     params: Params,
     model_params: ModelParams,
-    hand: str,
+    hand: str | None,
     quiet: bool,
     hints: dict[int, tuple[float, float, float]] | None = None,
 ) -> Profile | None:
@@ -128,7 +128,7 @@ def run_track(
     cap: Capture,
     out: Path,
     params: Params,
-    hand: str = "right",
+    hand: str | None = "right",
     hints: dict[int, tuple[float, float, float]] | None = None,
     force: bool = False,
     quiet: bool = False,
@@ -140,6 +140,8 @@ def run_track(
 
     With `model` the hand model runs from `profile`, or from a profile calibrated on the
     capture itself when `profile` is None; without one the output holds fingertips only.
+    `hand` None: the profile's, or the one its calibration tells by the thumb's side (right
+    when it cannot).
     """
     from hpe_cli.errors import HpeError
     from hpe_cli.progress import Progress
@@ -151,6 +153,10 @@ def run_track(
     if model and profile is None:
         profile = auto_profile(cap, params, model_params, hand, quiet, hints)
         profile_source = "calibrated from the capture" if profile is not None else None
+    if hand is None:
+        hand = profile.hand if profile is not None else "right"
+        if profile is None:
+            log.warning("no --hand: taking it for a right hand (give --hand left if not)")
     if profile is not None and profile.hand != hand:
         raise HpeError(f"{cap.path}: the profile is of a {profile.hand} hand, not a {hand} one")
     if profile is not None:

@@ -451,6 +451,20 @@ def test_left_hand_tracked_with_its_own_profile_and_refused_with_the_other(open_
     assert not (tmp_path / "x.h5").exists()
 
 
+def test_track_without_a_profile_or_hand_tells_a_left_hand(open_hands, tmp_path):
+    """Calibrating on the capture, `track` tells the hand by the thumb's side as `calibrate`
+    does, so a left hand is not tracked as a right one when --hand is forgotten."""
+    left = open_hands["left"]
+    out = tmp_path / "l.h5"
+    r = run("track", str(left), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "a left hand" in r.stderr
+    with h5py.File(out) as f, h5py.File(left / "ground_truth.h5") as gt:
+        assert f.attrs["hand"] == "left"
+        err = np.linalg.norm(f["joints"][:] - gt["joints"][:], axis=2)
+        assert np.nanmean(err) < 0.015
+
+
 def test_count_parameters_must_be_at_least_one(open_hands, tmp_path):
     params = tmp_path / "p.json"
     params.write_text('{"model": {"max_calibration_frames": 0}}')

@@ -22,8 +22,9 @@ hand_opt = click.option(
     "--hand",
     type=click.Choice(["left", "right"]),
     default=None,
-    help="Which hand (default: right; calibrate: told by the thumb's side, the palm toward "
-    "the camera; track with --profile: the profile's hand).",
+    help="Which hand (default: calibrate, and track calibrating on the capture: told by the "
+    "thumb's side, the palm toward the camera; track with --profile: the profile's hand; "
+    "otherwise right).",
 )
 
 

@@ -95,7 +95,10 @@ def command(
             f"{profile_path}: the profile is of a {profile.hand} hand, but --hand {hand} was "
             "given (calibrate that hand, or leave --hand out)"
         )
-    hand = hand or (profile.hand if profile is not None else "right")
+    if profile is not None:
+        hand = profile.hand
+    elif hand is None and not model:
+        hand = "right"
     if not smoothing:
         model_params = replace(model_params, smoothing=False)
     out = Path(output)
