@@ -388,33 +388,69 @@ def test_tracking_recovers_after_the_hand_returns(tracked):
         assert err[back + 2 : back + 6].max() < max(1.5 * before, 0.02)
 
 
-@pytest.mark.skipif(not SR305_OPEN.is_dir(), reason="shared SR305 data not present")
+_POINT_KEYS = [("0.0", "open"), ("0.8", "open"), ("1.6", "point"), ("2.6", "point")]
+_HELD = slice(16, None)  # the pointing hand
+
+
+def _track_pointing(tmp_path, seed: int, hand: str, params: dict[str, dict]) -> dict:
+    """A hand that opens and then points (index out, the other fingers folded), tracked once
+    per entry of `params` (name → `--params` content); each run's output file."""
+    script = tmp_path / "point.toml"
+    script.write_text(
+        "fps = 10\n" + "".join(f'[[key]]\nt = {t}\npose = "{p}"\n' for t, p in _POINT_KEYS)
+    )
+    cap = tmp_path / "c"
+    r = run("synth", str(cap), "--script", str(script), "--seed", str(seed), "--hand", hand, "-q")
+    assert r.returncode == 0, r.stderr
+    out = {"capture": cap}
+    for name, p in params.items():
+        extra = []
+        if p:
+            (tmp_path / f"{name}.json").write_text(json.dumps(p))
+            extra = ["--params", str(tmp_path / f"{name}.json")]
+        out[name] = tmp_path / f"{name}.h5"
+        r = run("track", str(cap), "-o", str(out[name]), "-q", "--hand", hand, *extra)
+        assert r.returncode == 0, r.stderr
+    return out
+
+
 def test_fingers_folded_out_of_sight_curl_to_fit_the_depth(tmp_path):
     """Pointing: middle, ring and little fold into the palm and no path shows them. Curled
     until they agree with the depth where they would be, their joints come 25 % or more
     closer to the truth than when they only relax toward a rest pose."""
-    script = tmp_path / "point.toml"
-    keys = [("0.0", "open"), ("0.8", "open"), ("1.6", "point"), ("2.6", "point")]
-    script.write_text("fps = 10\n" + "".join(f'[[key]]\nt = {t}\npose = "{p}"\n' for t, p in keys))
-    cap = tmp_path / "c"
-    r = run("synth", str(cap), "--script", str(script), "--seed", "81", "-q")
-    assert r.returncode == 0, r.stderr
-    off = tmp_path / "off.json"
-    off.write_text('{"model": {"hidden_fit": false}}')
+    runs = _track_pointing(
+        tmp_path, 81, "right", {"fit": {}, "rest": {"model": {"hidden_fit": False}}}
+    )
     err = {}
-    for name, extra in {"fit": [], "rest": ["--params", str(off)]}.items():
-        out = tmp_path / f"{name}.h5"
-        r = run("track", str(cap), "-o", str(out), "-q", *extra)
-        assert r.returncode == 0, r.stderr
-        with h5py.File(out) as f, h5py.File(cap / "ground_truth.h5") as gt:
-            held = slice(16, None)  # the pointing hand
-            e = np.linalg.norm(f["joints"][held, 9:] - gt["joints"][held, 9:], axis=2)
-            err[name] = float(e.mean())
-            if name == "fit":
-                assert (f["alignment_case"][held, 2:] == CASES.index("hidden")).mean() > 0.6
+    with h5py.File(runs["capture"] / "ground_truth.h5") as gt:
+        for name in ("fit", "rest"):
+            with h5py.File(runs[name]) as f:
+                e = np.linalg.norm(f["joints"][_HELD, 9:] - gt["joints"][_HELD, 9:], axis=2)
+                err[name] = float(e.mean())
+                if name == "fit":
+                    hidden = f["alignment_case"][_HELD, 2:] == CASES.index("hidden")
+                    assert hidden.mean() > 0.6
     assert err["fit"] < 0.75 * err["rest"], err
 
 
+def test_a_pointing_index_is_told_from_the_middle_finger_by_its_root(tmp_path):
+    """The pointing index lies within the middle finger's cone and reach too; its path runs
+    past the index's root, not the middle's. With that in the assignment the folded middle
+    finger is hardly ever given the index's path (it was in a third of the frames)."""
+    runs = _track_pointing(
+        tmp_path, 82, "left", {"root": {}, "cone": {"model": {"identity_root_weight": 0.0}}}
+    )
+    with h5py.File(runs["root"]) as f, h5py.File(runs["cone"]) as g:
+        with h5py.File(runs["capture"] / "ground_truth.h5") as gt:
+            e_root = np.linalg.norm(f["joints"][_HELD] - gt["joints"][_HELD], axis=2).mean()
+            e_cone = np.linalg.norm(g["joints"][_HELD] - gt["joints"][_HELD], axis=2).mean()
+        assert f["fingers_measured"][_HELD, 1].mean() > 0.9  # the index
+        assert f["fingers_measured"][_HELD, 2].mean() < 0.2  # the folded middle
+        assert g["fingers_measured"][_HELD, 2].mean() > 0.25
+        assert e_root < e_cone
+
+
+@pytest.mark.skipif(not SR305_OPEN.is_dir(), reason="shared SR305 data not present")
 def test_real_sr305_open_palms_with_the_model(tmp_path):
     """Another sensor, a real hand: `track` calibrates on the frames themselves, finds the
     hand and five fingertips in each of the eight open-palm frames, and the model's bones

@@ -50,6 +50,8 @@ class ModelParams:
     hidden_gain: float = 0.5  # per frame, pull toward the fitted curl
     max_reach_excess_m: float = 0.02  # a tip farther than chain length + this is not its finger
     identity_continuity: float = 0.5  # weight of the change of abduction in the identity cost
+    identity_root_weight: float = 1.0  # … of how far the path passes from the chain's root
+    finger_width_m: float = 0.016  # a path passing farther than this from a root is not its
     max_identity_cost_rad: float = 0.5  # a candidate fits no finger worse than this
     # smoothing (One-Euro filter, Casiez et al. 2012)
     smoothing: bool = True

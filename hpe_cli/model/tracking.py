@@ -349,9 +349,13 @@ class ModelTracker:
         out_t = np.full((5, 3), np.nan)
         if not len(paths):
             return out_p, out_t
-        reach = self.shape.bones.sum(axis=1) + p.max_reach_excess_m
+        length = self.shape.bones.sum(axis=1)
+        reach = length + p.max_reach_excess_m
         cost = np.full((len(paths), 5), np.inf)
+        side = np.zeros((len(paths), 5))
+        wide = np.zeros((len(paths), 5))
         for c, q in enumerate(paths):
+            arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
             for f in range(5):
                 rel = q[0] - self.shape.roots[f]
                 dist = float(np.linalg.norm(rel))
@@ -361,11 +365,21 @@ class ModelTracker:
                 lim = ANGLE_LIMITS[4 * f : 4 * f + 2]
                 out = np.linalg.norm(fa - np.clip(fa, lim[:, 0], lim[:, 1]))
                 prev = self.angles[4 * f + 1]
+                # a finger's path runs past its own root: how far it passes from this one,
+                # within one chain length of the tip, as an angle seen from the tip (depth
+                # below the palm's plane counts beyond the joints' uncertain depth only)
+                near = q[arc <= length[f]] - self.shape.roots[f]
+                dz = np.maximum(np.abs(near[:, 2]) - p.joint_depth_offset_m, 0.0)
+                miss = float(np.sqrt((near[:, :2] ** 2).sum(axis=1) + dz**2).min())
                 cost[c, f] = out + p.identity_continuity * abs(fa[1] - prev)
+                side[c, f] = p.identity_root_weight * miss / length[f]
+                wide[c, f] = p.identity_root_weight * max(miss - p.finger_width_m, 0) / length[f]
         big = 1e6
-        rows, cols = linear_sum_assignment(np.where(np.isfinite(cost), cost, big))
+        # the root's side decides between fingers; a path that passes more than a finger's
+        # width from the root is not that finger's at all
+        rows, cols = linear_sum_assignment(np.where(np.isfinite(cost), cost + side, big))
         for c, f in zip(rows, cols, strict=True):
-            if cost[c, f] <= p.max_identity_cost_rad:
+            if cost[c, f] + wide[c, f] <= p.max_identity_cost_rad:
                 out_p[f], out_t[f] = paths[c], tips[c]
         return out_p, out_t
 
