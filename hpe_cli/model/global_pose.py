@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hpe_cli.model.hand_model import wrist_for_palm_center
 from hpe_cli.model.params import ModelParams
 
 
@@ -90,7 +91,7 @@ def detected_pose(
     """`detected_rotation` and the wrist position that puts `shape`'s palm centre on the
     frame's detected palm centre (camera, m)."""
     rot = detected_rotation(res, hand, prev_rotation, min_fingers)
-    return rot, res.pre.palm_center - rot @ (shape.mirror @ shape.palm_center)
+    return rot, wrist_for_palm_center(shape, rot, res.pre.palm_center)
 
 
 @dataclass

@@ -242,6 +242,12 @@ def palm_center(shape: HandShape, rotation: np.ndarray, position: np.ndarray) ->
     return np.asarray(position) + np.asarray(rotation) @ pc
 
 
+def wrist_for_palm_center(shape: HandShape, rotation: np.ndarray, center: np.ndarray) -> np.ndarray:
+    """The wrist position (3,) m that puts `shape`'s palm centre at `center` (camera) with the
+    hand frame turned by `rotation`: the inverse of `palm_center`."""
+    return np.asarray(center) - np.asarray(rotation) @ (shape.mirror @ shape.palm_center)
+
+
 def clamp_angles(angles: np.ndarray) -> np.ndarray:
     """Angles (..., 20) rad clipped to ANGLE_LIMITS."""
     return np.clip(angles, ANGLE_LIMITS[:, 0], ANGLE_LIMITS[:, 1])

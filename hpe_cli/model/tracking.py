@@ -16,7 +16,13 @@ from hpe_cli.model.global_pose import (
     register,
     template_normals,
 )
-from hpe_cli.model.hand_model import ANGLE_LIMITS, clamp_angles, forward_kinematics, palm_center
+from hpe_cli.model.hand_model import (
+    ANGLE_LIMITS,
+    clamp_angles,
+    forward_kinematics,
+    palm_center,
+    wrist_for_palm_center,
+)
 from hpe_cli.model.params import ModelParams
 from hpe_cli.model.profile import Profile
 from hpe_cli.model.smoothing import OneEuro, smooth_rotation
@@ -101,7 +107,7 @@ class ModelTracker:
             res, self.hand, self.shape, self.rotation, self.params.min_fingers_for_detection
         )
         if prev_pc is not None:
-            pos = prev_pc - rot @ (self.shape.mirror @ self.shape.palm_center)
+            pos = wrist_for_palm_center(self.shape, rot, prev_pc)
         self.rotation, self.position = rot, pos
         pts = self._palm_now(res, rot, pos)
         self.template = (pts - pos) @ rot
@@ -190,7 +196,6 @@ class ModelTracker:
             self._init_from_detection(res)
             return "reinitialised", "template rebuilt from an open hand"
         pts = self._palm_now(res, self.rotation, self.position)
-        self.last_fit = (float("nan"), float("nan"))
         if len(pts) < p.min_palm_points:
             note = f"{len(pts)} palm points"
         else:
@@ -202,9 +207,8 @@ class ModelTracker:
                 rot = icp.rotation
                 if reliable:
                     rot = self._turn_toward_detection(res, rot)
-                pc = palm_center(self.shape, icp.rotation, icp.position)
                 self.rotation = rot
-                self.position = pc - rot @ (self.shape.mirror @ self.shape.palm_center)
+                self.position = wrist_for_palm_center(self.shape, rot, pc)
                 return "ok", ""
             note = icp.reason or f"ICP palm {off * 1000:.0f} mm from the detected palm"
         prev_pc = palm_center(self.shape, self.rotation, self.position)
@@ -259,7 +263,7 @@ class ModelTracker:
                 res, self.hand, self.shape, rot, self.params.min_fingers_for_detection
             )
             pc = palm_center(self.shape, rot, pos)
-            pos_k = pc - rot_d @ (self.shape.mirror @ self.shape.palm_center)
+            pos_k = wrist_for_palm_center(self.shape, rot_d, pc)
             best = None
             for keep_palm, p_c in ((True, pos_k), (False, pos_d)):
                 paths_c, tips_c = self._assign(res, rot_d, p_c)

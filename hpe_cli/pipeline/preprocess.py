@@ -225,7 +225,9 @@ def _preprocess(
         near = cv2.dilate(main.astype(np.uint8), _disc(gap_px)).astype(bool)
         keep = np.zeros(n, dtype=bool)
         keep[labels[near & mask]] = True
-        main = (keep & (others | (np.arange(n) == big)))[labels]
+        keep &= others
+        keep[big] = True
+        main = keep[labels]
     mask = main
     m8 = cv2.morphologyEx(
         mask.astype(np.uint8), cv2.MORPH_CLOSE, _disc(params.closing_radius_m * px_per_m)
