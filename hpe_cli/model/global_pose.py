@@ -106,6 +106,41 @@ def detected_pose(
     return rot, wrist_for_palm_center(shape, rot, res.pre.palm_center)
 
 
+def stretch_shift(
+    shape,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    tips: np.ndarray,
+    max_shift_m: float,
+    min_fingers: int = ModelParams.min_fingers_for_shift,
+) -> float:
+    """The shift (m, along the hand frame's y axis, toward the fingers) that makes the most
+    stretched finger straight: the stretched fingertips `tips` (K, 3) camera m (NaN rows are
+    ignored), each one finger length from the MCP of the index…little finger that reaches it
+    soonest, none farther. Identity-free (a tip of the ring finger taken for the little finger's
+    would pull the hand by the difference of their lengths). 0 with fewer than `min_fingers`
+    tips; clipped to ±`max_shift_m`.
+
+    For a tip at a from a root, that root moved by dy along y lies one length L away where
+    dy = a·y − √((a·y)² − |a|² + L²); every tip is within reach for the largest over tips of
+    the smallest over fingers."""
+    tips = np.asarray(tips, dtype=np.float64).reshape(-1, 3)
+    tips = tips[np.isfinite(tips).all(axis=1)]
+    if len(tips) < min_fingers:
+        return 0.0
+    y = rotation[:, 1]
+    roots = position + (rotation @ (shape.mirror @ shape.roots[1:].T)).T
+    a = tips[:, None, :] - roots[None, :, :]  # (K, 4, 3)
+    ay = a @ y
+    length = shape.bones[1:].sum(axis=1)
+    disc = ay**2 - (a * a).sum(axis=2) + length[None, :] ** 2
+    dy = np.where(disc >= 0, ay - np.sqrt(np.maximum(disc, 0.0)), np.inf).min(axis=1)
+    dy = dy[np.isfinite(dy)]
+    if len(dy) < min_fingers:
+        return 0.0
+    return float(np.clip(dy.max(), -max_shift_m, max_shift_m))
+
+
 @dataclass
 class IcpResult:
     rotation: np.ndarray

@@ -20,6 +20,7 @@ from hpe_cli.model.global_pose import (
     detected_rotation,
     palm_points_near,
     register,
+    stretch_shift,
     template_normals,
 )
 from hpe_cli.model.hand_model import (
@@ -123,6 +124,8 @@ class ModelTracker:
         )
         if prev_pc is not None:
             pos = wrist_for_palm_center(self.shape, rot, prev_pc)
+        else:
+            pos = self._shifted(res, rot, pos)
         self.rotation, self.position = rot, pos
         pts = self._palm_now(res, rot, pos)
         self.template = (pts - pos) @ rot
@@ -225,7 +228,8 @@ class ModelTracker:
             icp = register(self.template, pts, self.rotation, self.position, p, self.normals, dt_s)
             self.last_fit = (icp.fitness, icp.rmse_m)
             pc = palm_center(self.shape, icp.rotation, icp.position)
-            off = float(np.linalg.norm(pc - res.pre.palm_center))
+            det_pc = palm_center(self.shape, *self._detected(res, self.rotation))
+            off = float(np.linalg.norm(pc - det_pc))
             if icp.ok and off <= p.max_palm_disagreement_m:
                 rot = icp.rotation
                 if reliable:
@@ -267,7 +271,7 @@ class ModelTracker:
     def _detected(self, res, prev_rotation: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """The frame's own detected pose (rotation, wrist position, camera m)."""
         p = self.params
-        return detected_pose(
+        rot, pos = detected_pose(
             res,
             self.hand,
             self.shape,
@@ -275,6 +279,20 @@ class ModelTracker:
             p.min_fingers_for_detection,
             p.min_fingers_for_thumb_side,
         )
+        return rot, self._shifted(res, rot, pos)
+
+    def _shifted(self, res, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """The wrist of a detected pose (rot, pos) moved along the hand's axis until its most
+        stretched finger is straight (global_pose.stretch_shift): the palm circle that placed
+        it slides along the palm with the pose."""
+        p = self.params
+        if not p.stretch_shift or res.fingertips is None:
+            return pos
+        stretched = self._out_of_palm(res, res.fingertips, p.stretched_fraction)
+        tips = res.fingertips[1:][stretched[1:]]  # the thumb's slot: its tip is any finger's
+        limit = p.max_shift_palm_ratio * res.pre.palm_radius_m
+        dy = stretch_shift(self.shape, rot, pos, tips, limit, p.min_fingers_for_shift)
+        return pos + dy * rot[:, 1]
 
     def _n_fit(self, res, rot: np.ndarray, pos: np.ndarray) -> int:
         """How many of the frame's fingertip candidates fit the model's chains posed by
@@ -324,14 +342,7 @@ class ModelTracker:
             # more than the tracked pose (one more is as likely a false candidate that happens
             # to fit) and `min_fingers_to_override`, most of a hand (a few stretched fingers,
             # knuckles among them, also fit a wrong turn)
-            rot_d, pos_d = detected_pose(
-                res,
-                self.hand,
-                self.shape,
-                rot,
-                p.min_fingers_for_detection,
-                p.min_fingers_for_thumb_side,
-            )
+            rot_d, pos_d = self._detected(res, rot)
             pc = palm_center(self.shape, rot, pos)
             pos_k = wrist_for_palm_center(self.shape, rot_d, pc)
             best = None

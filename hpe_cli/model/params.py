@@ -61,6 +61,12 @@ class ModelParams:
     icp_max_speed_m_s: float = 0.6  # an ICP step faster than this is a slide (or a jump)
     icp_max_turn_deg_s: float = 360.0  # an ICP step turning faster than this slipped on fingers
     max_palm_disagreement_m: float = 0.06  # ICP palm centre at most this far from the detected one
+    # a detection's palm circle slides along the palm with the pose (onto the knuckles of an
+    # open hand, mid-palm in a fist): the detected pose moves along the hand's axis until its
+    # most stretched finger is straight, its tip one finger length from its MCP
+    stretch_shift: bool = True  # move a detected pose so that its most stretched finger is straight
+    min_fingers_for_shift: int = 2  # stretched fingers (index…little) the shift needs
+    max_shift_palm_ratio: float = 1.0  # the shift is at most this × the palm circle's radius
     detection_gain: float = 0.3  # per frame, pull of the detected turn about the palm normal
     palm_band_m: float = 0.01  # palm points lie within this of the palm's surfaces
     palm_search_ratio: float = 1.1  # palm points lie within this × calibrated palm radius

@@ -64,3 +64,42 @@ def test_icp_reports_a_bad_fit():
     other = rng.uniform(-0.1, 0.1, (800, 3)) + [0, 0, 0.6]
     res = register(template, other, np.eye(3), np.array([0, 0, 0.6]), ModelParams())
     assert not res.ok and "fitness" in res.reason
+
+
+def _posed_hand(side: str, flex_deg: np.ndarray):
+    """A default hand posed at 0.6 m, turned, with its finger tips (5, 3) camera m."""
+    from hpe_cli.model.hand_model import HandShape, forward_kinematics
+
+    shape = HandShape.default(1.1, side)
+    rot = Rotation.from_euler("xyz", [20, -15, 160], degrees=True).as_matrix()
+    pos = np.array([0.03, 0.05, 0.6])
+    angles = np.zeros(20)
+    angles[2::4] = np.deg2rad(flex_deg)  # PIP flexion per chain
+    angles[3::4] = np.deg2rad(flex_deg) * 2 / 3
+    joints, _ = forward_kinematics(shape, angles, rot, pos)
+    return shape, rot, pos, joints[4::4]
+
+
+def test_stretch_shift_moves_a_misplaced_hand_until_its_straightest_finger_is_straight():
+    from hpe_cli.model.global_pose import stretch_shift
+
+    for side in ("right", "left"):
+        # index and middle straight, ring and little curled: the straight ones decide
+        shape, rot, pos, tips = _posed_hand(side, np.array([0.0, 0.0, 0.0, 60.0, 80.0]))
+        for dy in (-0.03, -0.01, 0.0, 0.02):
+            placed = pos - dy * rot[:, 1]  # the palm circle slid by −dy along the hand
+            got = stretch_shift(shape, rot, placed, tips[1:], max_shift_m=0.05, min_fingers=2)
+            assert abs(got - dy) < 1e-6, (side, dy, got)
+
+
+def test_stretch_shift_is_identity_free_clipped_and_needs_enough_fingers():
+    from hpe_cli.model.global_pose import stretch_shift
+
+    shape, rot, pos, tips = _posed_hand("right", np.zeros(5))
+    # the tips in any order: the same shift
+    assert abs(stretch_shift(shape, rot, pos, tips[[4, 1, 3, 2]], 0.05, 2)) < 1e-6
+    # far off: clipped
+    assert stretch_shift(shape, rot, pos - 0.2 * rot[:, 1], tips[1:], 0.04, 2) == 0.04
+    # one tip (or NaN rows only) is not enough
+    assert stretch_shift(shape, rot, pos - 0.02 * rot[:, 1], tips[1:2], 0.05, 2) == 0.0
+    assert stretch_shift(shape, rot, pos, np.full((3, 3), np.nan), 0.05, 2) == 0.0
