@@ -131,7 +131,7 @@ def calibrate_capture(
             )
     if average == "always" or (average == "fallback" and not any(c.ok for c in cals)):
         if not any(c.ok for c in cals) and not told:
-            log.warning("no --hand, and no frame tells it: taking it for a right hand")
+            hand = _hand_by_depth(cap, cals, params, model_params, hints, name)
         profile = average_profile(cals, hand, model_params, name, cap.camera, str(cap.path))
         return Calibration(profile, [], cals, method="average")
     if not any(c.ok for c in cals):
@@ -143,6 +143,55 @@ def calibrate_capture(
         raise HpeError(f"{cap.path}: no frame qualifies for calibration{hint}; {NEEDS}")
     profile, used = combine(cals, hand, model_params, name, cap.camera, str(cap.path))
     return Calibration(profile, used, cals)
+
+
+def _hand_by_depth(
+    cap: Capture,
+    cals: list[FrameCalibration],
+    params: Params,
+    model_params: ModelParams,
+    hints: Hints | None,
+    name: str,
+) -> str:
+    """No frame calibrates and no --hand: the hand whose average model explains the depth of
+    the first `handedness_frames` frames from the first with a hand (model.handedness); right
+    when they do not tell."""
+    from hpe_cli.model.handedness import tell_hand
+
+    first = next((c.index for c in cals if c.palm_center is not None), None)
+    if first is None:
+        log.warning("no --hand, and no frame shows a hand: taking it for a right hand")
+        return "right"
+    stop = min(first + model_params.handedness_frames, len(cap))
+
+    def results(hand: str):
+        pipeline = FramePipeline(cap.camera, params, hand)
+        for i in range(first, stop):
+            fr = cap.frame(i)
+            yield pipeline.process_frame(fr, hints), fr.timestamp_s
+
+    profiles = {
+        h: average_profile(cals, h, model_params, name, cap.camera, str(cap.path))
+        for h in ("right", "left")
+    }
+    verdict = tell_hand(results, profiles, cap.camera, model_params)
+    mm = {h: f"{1000 * c:.1f} mm" for h, c in verdict.unexplained_m.items()}
+    if verdict.hand is None:
+        log.warning(
+            "no --hand, and no frame tells it (hand points to the right and left models: %s): "
+            "taking it for a right hand (give --hand left if not)",
+            ", ".join(f"{h} {v}" for h, v in mm.items()) or "no frame posed by both",
+        )
+        return "right"
+    log.warning(
+        "no --hand, and no frame calibrates: a %s hand by the depth (hand points %s from its "
+        "model, %s from the other's, over %d frames); give --hand if not",
+        verdict.hand,
+        mm[verdict.hand],
+        mm["left" if verdict.hand == "right" else "right"],
+        verdict.frames,
+    )
+    return verdict.hand
 
 
 def run_calibrate(

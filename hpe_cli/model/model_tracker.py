@@ -126,6 +126,8 @@ class ModelTracker:
             pos = wrist_for_palm_center(self.shape, rot, prev_pc)
         else:
             pos = self._shifted(res, rot, pos)
+            if p.side_test and self.camera is not None:
+                rot, pos = self._better_side(res, rot, pos)
         self.rotation, self.position = rot, pos
         pts = self._palm_now(res, rot, pos)
         self.template = (pts - pos) @ rot
@@ -281,6 +283,31 @@ class ModelTracker:
         )
         return rot, self._shifted(res, rot, pos)
 
+    def _better_side(self, res, rot: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The detected pose (rot, pos) or the same hand turned 180° about its axis (the other
+        face toward the camera), whichever explains the frame's hand surface better by more
+        than `side_margin_m` (model.explained_depth): the thumb that sets the side may be
+        another finger (a little finger when the thumb is folded)."""
+        alt = rot @ np.diag([-1.0, 1.0, -1.0])
+        alt_pos = self._shifted(
+            res, alt, wrist_for_palm_center(self.shape, alt, res.pre.palm_center)
+        )
+        cost = self._unexplained(res, rot, pos)
+        cost_alt = self._unexplained(res, alt, alt_pos)
+        if cost_alt < cost - self.params.side_margin_m:
+            return alt, alt_pos
+        return rot, pos
+
+    def _unexplained(self, res, rot: np.ndarray, pos: np.ndarray) -> float:
+        """Mean distance (m) of the frame's hand points to the model posed at (rot, pos), its
+        fingers aligned to the candidates they fit and the others curled to fit the depth."""
+        from hpe_cli.model.explained_depth import unexplained_m
+
+        paths, tips = self._assign(res, rot, pos)
+        angles, *_ = self._pose_chains(res, rot, pos, paths, tips, self.relaxed, gain=1.0)
+        joints, _ = forward_kinematics(self.shape, angles, rot, pos)
+        return unexplained_m(self.shape, joints, res.seg.points, self.params.unexplained_clip_m)
+
     def _shifted(self, res, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
         """The wrist of a detected pose (rot, pos) moved along the hand's axis until its most
         stretched finger is straight (global_pose.stretch_shift): the palm circle that placed
@@ -363,7 +390,35 @@ class ModelTracker:
             # a fresh start must show a hand: enough fingertips that fit the model's chains
             self._reset()
             return ModelFrame("no_hand", note=f"{n_fit} fingers fit the calibrated hand")
-        angles, al = align_hand(self.shape, paths, self.angles)
+        angles, al, cases, tips, measured = self._pose_chains(
+            res, rot, pos, paths, tips, self.angles
+        )
+        self.angles = angles
+        if p.smoothing:
+            angles = np.clip(self.f_angles(angles, t_s), ANGLE_LIMITS[:, 0], ANGLE_LIMITS[:, 1])
+            pos = self.f_pos(pos, t_s)
+            rot = smooth_rotation(self.f_rot, rot, t_s)
+        joints, _ = forward_kinematics(self.shape, angles, rot, pos)
+        return ModelFrame(
+            status, joints, angles, rot, pos, measured, tuple(cases), fit, rmse, note, tips
+        )
+
+    def _pose_chains(
+        self,
+        res,
+        rot: np.ndarray,
+        pos: np.ndarray,
+        paths: list,
+        tips: np.ndarray,
+        prev: np.ndarray,
+        gain: float | None = None,
+    ):
+        """The chains' angles (20,) rad at the global pose (rot, pos): each finger with a path
+        aligned to it, the others moved from `prev` toward a curl (a thumb fold) that fits the
+        depth, by `hidden_gain` per frame (or `gain`); also the alignments, the alignment case
+        per finger, the fingertips to report (5, 3) and which fingers were measured."""
+        p = self.params
+        angles, al = align_hand(self.shape, paths, prev)
         if not p.partial_path_tips:
             # a path that ends within a chain's first bones (case 2b) ends on a knuckle (a
             # fist's PIPs, a claw's, a thumb folding over them): the finger is measured, but
@@ -386,22 +441,17 @@ class ModelTracker:
         decay = 1.0 / max(p.relax_frames, 1)
         for f in np.flatnonzero(~measured):
             s = slice(4 * f, 4 * f + 4)
-            target, gain = self.relaxed[s], decay
+            target, g = self.relaxed[s], decay
             if p.hidden_fit and self.camera is not None and (f > 0 or p.hidden_thumb_fit):
-                target, gain = self._hidden(res, f, rot, pos), p.hidden_gain
+                target, g = self._hidden(res, f, rot, pos, prev), p.hidden_gain
                 cases[f] = "hidden"
-            angles[s] = self.angles[s] + gain * (target - self.angles[s])
-        self.angles = angles
-        if p.smoothing:
-            angles = np.clip(self.f_angles(angles, t_s), ANGLE_LIMITS[:, 0], ANGLE_LIMITS[:, 1])
-            pos = self.f_pos(pos, t_s)
-            rot = smooth_rotation(self.f_rot, rot, t_s)
-        joints, _ = forward_kinematics(self.shape, angles, rot, pos)
-        return ModelFrame(
-            status, joints, angles, rot, pos, measured, tuple(cases), fit, rmse, note, tips
-        )
+            g = g if gain is None else gain
+            angles[s] = prev[s] + g * (target - prev[s])
+        return angles, al, cases, tips, measured
 
-    def _hidden(self, res, f: int, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    def _hidden(
+        self, res, f: int, rot: np.ndarray, pos: np.ndarray, prev: np.ndarray
+    ) -> np.ndarray:
         """Chain angles (4,) of finger f, seen in no path, curled (the thumb folded) to fit
         the frame's depth."""
         p, cam, pre = self.params, self.camera, res.pre
@@ -412,7 +462,7 @@ class ModelTracker:
             )
             chain, _ = hidden_thumb(
                 self.shape,
-                self.angles[:4],
+                prev[:4],
                 rot,
                 pos,
                 pre.depth,
@@ -431,7 +481,7 @@ class ModelTracker:
         chain, _ = hidden_curl(
             self.shape,
             f,
-            self.angles[4 * f : 4 * f + 4],
+            prev[4 * f : 4 * f + 4],
             rot,
             pos,
             pre.depth,

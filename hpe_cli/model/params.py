@@ -67,6 +67,15 @@ class ModelParams:
     stretch_shift: bool = True  # move a detected pose so that its most stretched finger is straight
     min_fingers_for_shift: int = 2  # stretched fingers (index…little) the shift needs
     max_shift_palm_ratio: float = 1.0  # the shift is at most this × the palm circle's radius
+    # the thumb that sets a detection's side may be another finger: the detected pose and the
+    # hand turned to show its other face are compared by how well they explain the depth
+    side_test: bool = True  # a (re)start compares both faces of the hand toward the camera
+    side_margin_m: float = 0.001  # the other face must explain the hand points this much better
+    unexplained_clip_m: float = 0.03  # a hand point farther from the model costs this (clutter)
+    # no frame calibrates and no --hand: both hands' average models are tracked over up to
+    # `handedness_frames` frames; the one explaining the hand points better wins by this much
+    handedness_frames: int = 60  # frames from the first with a hand, tracked with each hand
+    hand_margin_m: float = 0.001  # the better hand's mean distance is smaller by at least this
     detection_gain: float = 0.3  # per frame, pull of the detected turn about the palm normal
     palm_band_m: float = 0.01  # palm points lie within this of the palm's surfaces
     palm_search_ratio: float = 1.1  # palm points lie within this × calibrated palm radius

@@ -4,6 +4,7 @@ import json
 
 import h5py
 import numpy as np
+import pytest
 
 POINTING = """fps = 30
 [[key]]
@@ -56,3 +57,34 @@ def test_profile_average_skips_calibration(tmp_path, run_hpe, repo):
         assert f.attrs["profile_source"] == "average adult hand scaled to the capture"
         joints = f["joints"][:]
     assert np.isfinite(joints).all(axis=(1, 2)).mean() > 0.9
+
+
+@pytest.mark.parametrize("hand", ["left", "right"])
+def test_without_hand_or_calibration_frame_the_depth_tells_which_hand_it_is(
+    tmp_path, run_hpe, hand
+):
+    # a left hand seen from its palm has the silhouette of a right hand seen from its back:
+    # the curled fingers in front of the palm tell them apart (model/handedness.py)
+    script = tmp_path / "pointing.toml"
+    script.write_text(POINTING)
+    cap = tmp_path / "cap"
+    r = run_hpe(
+        "synth", str(cap), "--script", str(script), "--seed", "4203", "--frames", "24",
+        "--hand", hand, "-q",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "p.h5"
+    r = run_hpe("track", str(cap), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert f"a {hand} hand by the depth" in r.stderr
+    with h5py.File(out) as f:
+        assert f.attrs["hand"] == hand
+    # and the joints are those of that hand: the other one, forced, is mirrored and far off
+    other = tmp_path / "other.h5"
+    wrong = "right" if hand == "left" else "left"
+    assert run_hpe("track", str(cap), "-o", str(other), "--hand", wrong).returncode == 0
+    mm = {}
+    for name, path in (("told", out), ("other", other)):
+        r = run_hpe("evaluate", str(path), str(cap / "ground_truth.h5"), "--json")
+        mm[name] = json.loads(r.stdout)["joints"]["mean_mm"]
+    assert mm["told"] <= 40.0 and mm["told"] < 0.7 * mm["other"], mm

@@ -1,0 +1,63 @@
+"""Which hand a capture shows when no frame calibrates and no --hand is given: the hand
+whose model, tracked over the same frames, explains the observed hand surface better
+(model.explained_depth).
+
+A left hand seen from its palm has the silhouette of a right hand seen from its back; only the
+depth tells them apart (fingers flex toward the palm), so each hand's average model is tracked
+with its own side test and the one that leaves the hand points nearer its surface wins.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from hpe_cli.model.explained_depth import unexplained_m
+from hpe_cli.model.params import ModelParams
+from hpe_cli.model.profile import Profile
+
+
+@dataclass(frozen=True)
+class HandVerdict:
+    """`hand` the better-explained one, None when the frames did not tell (no frame that both
+    models posed, or costs within `hand_margin_m`); `unexplained_m` per hand (mean over the
+    `frames` that both models posed, m)."""
+
+    hand: str | None
+    unexplained_m: dict[str, float]
+    frames: int
+
+
+def tell_hand(
+    results: Callable[[str], Iterable[tuple[object, float]]],
+    profiles: dict[str, Profile],
+    camera,
+    params: ModelParams,
+) -> HandVerdict:
+    """Track each hand's profile over `results(hand)` (pipeline results run for that hand and
+    their times, s) and compare the mean distance of the hand points to the posed model over
+    the frames both posed."""
+    from hpe_cli.model.model_tracker import ModelTracker
+
+    costs: dict[str, dict[int, float]] = {}
+    for hand, profile in profiles.items():
+        tracker = ModelTracker(profile, params, camera)
+        per: dict[int, float] = {}
+        for i, (res, t_s) in enumerate(results(hand)):
+            mf = tracker.update(res, t_s)
+            if res.seg is not None and np.isfinite(mf.joints).all():
+                per[i] = unexplained_m(
+                    profile.shape, mf.joints, res.seg.points, params.unexplained_clip_m
+                )
+        costs[hand] = per
+    common = sorted(set.intersection(*(set(c) for c in costs.values())))
+    if not common:
+        return HandVerdict(None, {}, 0)
+    mean = {h: float(np.mean([c[i] for i in common])) for h, c in costs.items()}
+    (h1, c1), (_, c2) = sorted(mean.items(), key=lambda kv: kv[1])
+    return HandVerdict(h1 if c2 - c1 >= params.hand_margin_m else None, mean, len(common))
+
+
+__all__ = ["HandVerdict", "tell_hand"]
