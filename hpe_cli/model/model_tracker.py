@@ -169,18 +169,25 @@ class ModelTracker:
         thumb's side. Knuckles of a fist are candidates too, but they lie close to the palm."""
         return self._n_stretched(res) >= self.params.min_fingers_for_detection
 
-    def _keep_stretched_tips(self, res, tips: np.ndarray) -> np.ndarray:
+    def _keep_stretched_tips(
+        self, res, tips: np.ndarray, knuckles: np.ndarray | None = None
+    ) -> np.ndarray:
         """The fingertips to report: the model's assignment, plus each pipeline tip that is
         clearly a finger stretched out of the palm and not yet reported (the model declined
-        to align it, or aligned it as a knuckle), in its pipeline slot if free, else in the
-        nearest free slot."""
+        to align it, or aligned it as a knuckle that its chain could not reach as a tip), in
+        its pipeline slot if free, else in the nearest free slot; not one of `knuckles`
+        (K, 3), the path ends the model aligned as knuckles within their chains' reach."""
         out = tips.copy()
+        same = self.params.same_tip_m
         far = self._out_of_palm(res, res.fingertips, self.params.reported_fraction)
         for f in np.flatnonzero(far):
             t = res.fingertips[f]
             used = np.isfinite(out[:, 0])
-            if used.any() and np.linalg.norm(out[used] - t, axis=1).min() < self.params.same_tip_m:
+            if used.any() and np.linalg.norm(out[used] - t, axis=1).min() < same:
                 continue
+            if knuckles is not None and len(knuckles):
+                if np.linalg.norm(knuckles - t, axis=1).min() < same:
+                    continue
             free = np.flatnonzero(~used)
             if free.size:
                 out[free[np.argmin(np.abs(free - f))]] = t
@@ -432,10 +439,17 @@ class ModelTracker:
             # a knuckle stands out in front of the palm; a path end in the palm's plane is a
             # stretched finger's whose chain the pose misplaces
             with np.errstate(invalid="ignore"):
-                local_z = (((tips - pos) @ rot) @ self.shape.mirror)[:, 2]
-                partial &= local_z < -(0.5 * self.shape.palm_thickness + p.knuckle_front_m)
+                local = ((tips - pos) @ rot) @ self.shape.mirror
+                partial &= local[:, 2] < -(0.5 * self.shape.palm_thickness + p.knuckle_front_m)
+                # a knuckle lies within its chain's reach without the last bone (a thumb's IP,
+                # a finger's PIP or DIP); a path end farther out is a tip after all
+                reach = np.linalg.norm(local - self.shape.roots, axis=1)
+                knuckle = partial & (reach <= self.shape.bones[:, :2].sum(axis=1))
+            knuckles = tips[knuckle]
             tips = np.where(partial[:, None], np.nan, tips)
-        tips = self._keep_stretched_tips(res, tips)
+        else:
+            knuckles = np.zeros((0, 3))
+        tips = self._keep_stretched_tips(res, tips, knuckles)
         measured = np.array([a.case != "none" for a in al])
         cases = [a.case for a in al]
         decay = 1.0 / max(p.relax_frames, 1)

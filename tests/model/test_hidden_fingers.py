@@ -169,3 +169,56 @@ def test_a_fist_reports_no_knuckles_as_fingertips(tmp_path, run_hpe):
     tips = json.loads(r.stdout)["fingertips"]
     assert tips["false_tips_per_frame"] <= 0.2, tips
     assert tips["identity_free"]["recall_extended"] >= 0.95, tips
+
+
+PINCH = """fps = 30
+[[key]]
+t = 0.0
+pose = "open"
+[[key]]
+t = 0.5
+pose = "open"
+[[key]]
+t = 1.0
+pose = "pinch"
+[[key]]
+t = 1.6
+pose = "pinch"
+rotate = [0, -15, 5]
+[[key]]
+t = 2.2
+pose = "pinch"
+[key.angles]  # the other fingers curled into the palm
+middle_mcp_flex = 85
+middle_pip_flex = 100
+middle_dip_flex = 65
+ring_mcp_flex = 85
+ring_pip_flex = 100
+ring_dip_flex = 65
+little_mcp_flex = 85
+little_pip_flex = 100
+little_dip_flex = 65
+"""
+
+
+def test_a_pinch_reports_no_thumb_knuckle_as_a_fingertip(tmp_path, run_hpe):
+    """A pinch's thumb bends at its IP, where its path ends: that path end lies within the
+    thumb's reach without its last bone, so it is a knuckle, not a tip to report. Both
+    renderers, a random hand: at most 0.1 false tips per frame (0.15 reporting such ends), the
+    extended tips still found."""
+    script = tmp_path / "pinch.toml"
+    script.write_text(PINCH)
+    false, recall = [], []
+    for renderer in ("capsules", "mesh"):
+        cap = _synth(
+            run_hpe, tmp_path, renderer, "--script", str(script), "--seed", "3503", "--fps",
+            "10", "--anatomy", "random", "--renderer", renderer,
+        )  # fmt: skip
+        out = tmp_path / f"{renderer}.h5"
+        assert run_hpe("track", str(cap), "-o", str(out), "-q").returncode == 0
+        r = run_hpe("evaluate", str(out), str(cap / "ground_truth.h5"), "--json")
+        tips = json.loads(r.stdout)["fingertips"]
+        false.append(tips["false_tips_per_frame"])
+        recall.append(tips["identity_free"]["recall_extended"])
+    assert np.mean(false) <= 0.1, false
+    assert min(recall) >= 0.95, recall
