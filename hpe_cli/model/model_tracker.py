@@ -98,6 +98,7 @@ class ModelTracker:
         self.last_fit = (float("nan"), float("nan"))
         self.template_weak = True
         self.last_t = float("nan")
+        self.last: ModelFrame | None = None
         self.angles = np.zeros(20)
         self.f_angles = OneEuro(p.smooth_min_cutoff_hz, p.smooth_beta_angle, p.smooth_d_cutoff_hz)
         self.f_pos = OneEuro(p.smooth_min_cutoff_hz, p.smooth_beta_position, p.smooth_d_cutoff_hz)
@@ -337,6 +338,9 @@ class ModelTracker:
     def update(self, res, t_s: float) -> ModelFrame:
         """One pipeline result (hpe_cli.pipeline.frame_pipeline.FrameResult) at time t_s (s)."""
         if res.pre is None or res.seg is None:
+            held = self._hold(res, t_s)
+            if held is not None:
+                return held
             self._reset()
             return ModelFrame(res.status)
         p = self.params
@@ -406,8 +410,36 @@ class ModelTracker:
             pos = self.f_pos(pos, t_s)
             rot = smooth_rotation(self.f_rot, rot, t_s)
         joints, _ = forward_kinematics(self.shape, angles, rot, pos)
-        return ModelFrame(
+        self.last = ModelFrame(
             status, joints, angles, rot, pos, measured, tuple(cases), fit, rmse, note, tips
+        )
+        return self.last
+
+    def _hold(self, res, t_s: float) -> ModelFrame | None:
+        """The last pose, held, for a frame where the pipeline found no hand (an edge-on palm
+        is too thin for its palm circle) but the localisation found the hand's blob within
+        reach of where the hand was, for at most `max_hold_s` after the last tracked frame;
+        None otherwise."""
+        p, last, loc = self.params, self.last, res.location
+        if last is None or loc is None or self.camera is None or self.rotation is None:
+            return None
+        dt = t_s - self.last_t
+        if not (np.isfinite(dt) and 0 < dt <= p.max_hold_s):
+            return None
+        seen = self.camera.unproject(loc.u, loc.v, loc.z)
+        was = palm_center(self.shape, self.rotation, self.position)
+        off = float(np.linalg.norm(seen - was))
+        if off > p.max_hand_speed_m_s * dt + p.max_palm_disagreement_m:
+            return None
+        return ModelFrame(
+            "held",
+            last.joints,
+            last.angles,
+            last.rotation,
+            last.position,
+            np.zeros(5, bool),
+            ("none",) * 5,
+            note=f"no hand found {off * 1000:.0f} mm from the hand's palm; pose held",
         )
 
     def _pose_chains(

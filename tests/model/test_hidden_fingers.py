@@ -10,6 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hpe_cli.core.camera import KINECT_V1
+from hpe_cli.io.pose_sequence import FRAME_STATUS
 from hpe_cli.model.alignment import (
     CASES,
     hidden_thumb,
@@ -222,3 +223,22 @@ def test_a_pinch_reports_no_thumb_knuckle_as_a_fingertip(tmp_path, run_hpe):
         recall.append(tips["identity_free"]["recall_extended"])
     assert np.mean(false) <= 0.1, false
     assert min(recall) >= 0.95, recall
+
+
+def test_a_hand_turned_edge_on_keeps_its_pose_while_the_pipeline_finds_no_palm(tmp_path, run_hpe):
+    """`hidden` turns the flat hand 70° about its axis: at 0.7 m this hand's edge-on palm is too
+    thin for a palm circle, and the pipeline finds no hand in four frames. The localisation
+    still finds its blob where the hand was, so the model holds its last pose there (at most
+    max_hold_s): 21 joints on every frame, the held ones marked `held`."""
+    cap = _synth(
+        run_hpe, tmp_path, "edge", "--script", "hidden", "--seed", "7000", "--anatomy",
+        "random", "--distance", "0.7", "--fps", "10", "--no-wall",
+    )  # fmt: skip
+    out = tmp_path / "edge.h5"
+    assert run_hpe("track", str(cap), "-o", str(out), "-q").returncode == 0
+    with h5py.File(out) as f, h5py.File(cap / "ground_truth.h5") as gt:
+        has_hand = np.isfinite(gt["joints"][:]).all(axis=(1, 2))
+        joints = np.isfinite(f["joints"][:]).all(axis=(1, 2))
+        status = f["frame_status"][:]
+    assert joints[has_hand].all(), np.flatnonzero(has_hand & ~joints)
+    assert (status == FRAME_STATUS["held"]).sum() >= 4
