@@ -299,8 +299,9 @@ def _track(
             elif res.found and model:
                 rec["frame_status"] = FRAME_STATUS["fingertips_only"]
             w.append(rec)
+            if res.found or (mf is not None and mf.status == "held"):
+                with_hand += 1  # what the file holds: a held pose is a hand too
             if res.found:
-                with_hand += 1
                 tips_total += int(np.isfinite(res.fingertips[:, 0]).sum())
 
         try:

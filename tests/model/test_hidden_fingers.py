@@ -235,10 +235,13 @@ def test_a_hand_turned_edge_on_keeps_its_pose_while_the_pipeline_finds_no_palm(t
         "random", "--distance", "0.7", "--fps", "10", "--no-wall",
     )  # fmt: skip
     out = tmp_path / "edge.h5"
-    assert run_hpe("track", str(cap), "-o", str(out), "-q").returncode == 0
+    r = run_hpe("track", str(cap), "-o", str(out))
+    assert r.returncode == 0, r.stderr
     with h5py.File(out) as f, h5py.File(cap / "ground_truth.h5") as gt:
         has_hand = np.isfinite(gt["joints"][:]).all(axis=(1, 2))
         joints = np.isfinite(f["joints"][:]).all(axis=(1, 2))
         status = f["frame_status"][:]
     assert joints[has_hand].all(), np.flatnonzero(has_hand & ~joints)
     assert (status == FRAME_STATUS["held"]).sum() >= 4
+    # the summary counts what the file holds
+    assert f"{len(status)} frames, {int(joints.sum())} with a hand" in r.stderr, r.stderr
