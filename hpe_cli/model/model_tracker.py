@@ -115,20 +115,11 @@ class ModelTracker:
         if keep_palm and self.rotation is not None:
             prev_pc = palm_center(self.shape, self.rotation, self.position)
         p = self.params
-        rot, pos = detected_pose(
-            res,
-            self.hand,
-            self.shape,
-            self.rotation,
-            p.min_fingers_for_detection,
-            p.min_fingers_for_thumb_side,
-        )
+        rot, pos = self._detected(res, self.rotation)
         if prev_pc is not None:
             pos = wrist_for_palm_center(self.shape, rot, prev_pc)
-        else:
-            pos = self._shifted(res, rot, pos)
-            if p.side_test and self.camera is not None:
-                rot, pos = self._better_side(res, rot, pos)
+        elif p.side_test and self.camera is not None:
+            rot, pos = self._better_side(res, rot, pos)
         self.rotation, self.position = rot, pos
         pts = self._palm_now(res, rot, pos)
         self.template = (pts - pos) @ rot
@@ -238,8 +229,8 @@ class ModelTracker:
             icp = register(self.template, pts, self.rotation, self.position, p, self.normals, dt_s)
             self.last_fit = (icp.fitness, icp.rmse_m)
             pc = palm_center(self.shape, icp.rotation, icp.position)
-            det_pc = palm_center(self.shape, *self._detected(res, self.rotation))
-            off = float(np.linalg.norm(pc - det_pc))
+            det = self._detected(res, self.rotation)
+            off = float(np.linalg.norm(pc - palm_center(self.shape, *det)))
             if icp.ok and off <= p.max_palm_disagreement_m:
                 rot = icp.rotation
                 if reliable:
@@ -255,7 +246,7 @@ class ModelTracker:
                 # fingers, and as many in all, as a detected pose needs to override the
                 # tracked one (a fist's knuckles fit as fingertips of a palm on the forearm)
                 n_icp = self._n_fit(res, icp.rotation, icp.position)
-                n_det = self._n_fit(res, *self._detected(res, self.rotation))
+                n_det = self._n_fit(res, *det)
                 fits = f"{n_icp} fingers fit it, {n_det} the detection"
                 if n_det - n_icp < p.override_extra_fingers or n_det < p.min_fingers_to_override:
                     self.rotation, self.position = icp.rotation, icp.position
