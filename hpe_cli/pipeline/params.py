@@ -66,6 +66,8 @@ class Params:
     neighbour_radius_m: float = 0.02  # radius of the neighbour count
     palm_distance_ratio: float = 1.15  # narrow points beyond this × palm radius are on fingers
     palm_plane_distance_m: float = 0.018  # narrow points this far off the palm plane are on fingers
+    palm_plane_tolerance_m: float = 0.006  # palm points lie within this of the palm's plane
+    palm_plane_samples: int = 256  # RANSAC planes tried for the palm's plane
     cluster_tolerance_m: float = 0.008  # euclidean clustering distance
     min_cluster_points: int = 12  # smaller clusters are noise
     max_cluster_points: int = 2000  # larger clusters are not a finger

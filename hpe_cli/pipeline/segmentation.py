@@ -42,6 +42,38 @@ def hand_cloud(pre: Preprocessed, camera: Camera, params: Params) -> tuple[np.nd
     return camera.unproject(pix[:, 0], pix[:, 1], zz), pix
 
 
+def palm_plane(
+    points: np.ndarray, tolerance_m: float, samples: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The palm's plane through `points` (N, 3) m, N ≥ 3: its unit normal (either sign) and a
+    point on it.
+
+    RANSAC (Fischler & Bolles 1981): of `samples` planes through three of the points, the one
+    that most points lie within `tolerance_m` of, refined by least squares (PCA) over those.
+    The points around the palm centre include fingers curled in front of the palm and the
+    thumb; a least-squares plane through all of them tilts toward those (by 15–40° in a
+    pointing hand or a fist), the largest flat patch does not. Deterministic: the samples
+    are drawn with a fixed seed."""
+    pts = np.asarray(points, dtype=np.float64)
+    rng = np.random.default_rng(0)
+    idx = rng.integers(0, len(pts), size=(samples, 3))
+    a = pts[idx[:, 0]]
+    n = np.cross(pts[idx[:, 1]] - a, pts[idx[:, 2]] - a)
+    ln = np.linalg.norm(n, axis=1)
+    ok = ln > 1e-9
+    inliers = np.ones(len(pts), dtype=bool)
+    if ok.any():
+        n, a = n[ok] / ln[ok, None], a[ok]
+        dist = np.abs(pts @ n.T - (a * n).sum(axis=1))  # (N, S)
+        inliers = dist[:, int(np.argmax((dist < tolerance_m).sum(axis=0)))] < tolerance_m
+        if inliers.sum() < 3:
+            inliers[:] = True
+    sel = pts[inliers]
+    origin = sel.mean(axis=0)
+    q = sel - origin
+    return np.linalg.eigh(q.T @ q)[1][:, 0], origin
+
+
 def segment(pre: Preprocessed, camera: Camera, params: Params) -> Segmentation | None:
     """Split the hand cloud into finger clusters and palm points; None if it has fewer than
     `min_hand_points` points."""
@@ -56,13 +88,14 @@ def segment(pre: Preprocessed, camera: Camera, params: Params) -> Segmentation |
     # 1. points with fewer neighbours than the average lie on narrow parts (fingers, rims)
     counts = tree.query_ball_point(pts, params.neighbour_radius_m, return_length=True)
     narrow = counts < counts.mean()
-    # 2. … and far from the palm centre or from the palm plane
+    # 2. … and far from the palm centre or from the palm's plane, oriented as the palm's
+    # largest flat patch (fingers folded in front of it tilt a least-squares plane) through
+    # the mean of the points around the palm centre
     c = pre.palm_surface
     dc = np.linalg.norm(pts - c, axis=1)
     core = pts[dc < pre.palm_radius_m]
     if len(core) >= 3:
-        q = core - core.mean(axis=0)
-        normal = np.linalg.eigh(q.T @ q)[1][:, 0]
+        normal, _ = palm_plane(core, params.palm_plane_tolerance_m, params.palm_plane_samples)
         origin = core.mean(axis=0)
     else:
         normal, origin = np.array([0.0, 0.0, -1.0]), c

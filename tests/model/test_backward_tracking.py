@@ -56,8 +56,11 @@ def tracked(tmp_path_factory):
         profile = average_profile([], "right", ModelParams(), camera=cap.camera)
         camera = cap.camera
     runs = {}
-    for n in (0, ModelParams().max_backward_frames):
-        fill = BackwardFill(ModelTracker(profile, ModelParams(), camera), n)
+    # a start needs four fingers here: the pointing hand's knuckles give the pipeline three
+    # candidates, and fitting three a start could take them
+    params = ModelParams(min_fingers_for_detection=4)
+    for n in (0, params.max_backward_frames):
+        fill = BackwardFill(ModelTracker(profile, params, camera), n)
         out = [tf for res, t in frames for tf in fill.push(res, t)] + fill.flush()
         runs[n] = out
     return gt, frames, runs

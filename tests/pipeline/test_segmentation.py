@@ -8,7 +8,7 @@ from hpe_cli.core.camera import KINECT_V1
 from hpe_cli.pipeline.localise import localise
 from hpe_cli.pipeline.params import Params
 from hpe_cli.pipeline.preprocess import preprocess
-from hpe_cli.pipeline.segmentation import segment
+from hpe_cli.pipeline.segmentation import palm_plane, segment
 
 CAM = KINECT_V1
 Z = 0.6  # the hand's depth (m)
@@ -114,3 +114,43 @@ def test_fingers_closer_than_the_cluster_tolerance_are_one_cluster(gap_m, cluste
         mask |= strip(PALM[:2] + [dx, 0.0], 0.0, PALM_RADIUS + 0.075, FINGER_WIDTH)
     seg = segmented(np.where(mask, Z, FAR).astype(np.float32))
     assert seg.n_clusters == clusters
+
+
+def _disc(normal: np.ndarray, radius_m: float, spacing_m: float, offset_m: float = 0.0):
+    """Points (N, 3) m of a disc through PALM (moved `offset_m` along `normal`) with that
+    normal, on a grid of `spacing_m`."""
+    u = np.cross(normal, [1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    g = np.arange(-radius_m, radius_m + 1e-9, spacing_m)
+    a, b = (x.ravel() for x in np.meshgrid(g, g))
+    keep = a**2 + b**2 <= radius_m**2
+    return PALM + offset_m * normal + a[keep, None] * u + b[keep, None] * v, a[keep], b[keep]
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle between two lines (either sign), degrees."""
+    return float(
+        np.degrees(np.arccos(min(abs(a @ b) / np.linalg.norm(a) / np.linalg.norm(b), 1.0)))
+    )
+
+
+def test_the_palm_plane_is_the_palm_not_the_fingers_curled_in_front_of_it():
+    """A palm (radius 4 cm, tilted 25° from the camera) with curled fingers in front of its
+    upper half (a slab 2.5 cm nearer, tilted another 30°) and Kinect-like depth noise: the
+    palm's plane is within 3° of the palm's, where a least-squares plane through all the points
+    is more than 8° off."""
+    rng = np.random.default_rng(5)
+    n = np.array([0.0, np.sin(np.radians(25)), -np.cos(np.radians(25))])
+    palm, _, _ = _disc(n, PALM_RADIUS, 0.003)
+    tilt = np.array([np.sin(np.radians(30)), 0.0, 0.0])
+    front, a, _ = _disc((n + tilt) / np.linalg.norm(n + tilt), PALM_RADIUS, 0.003, 0.025)
+    pts = np.concatenate([palm, front[a > 0.0]])
+    pts[:, 2] += rng.normal(0.0, 0.0015, len(pts))
+    q = pts - pts.mean(axis=0)
+    least_squares = np.linalg.eigh(q.T @ q)[1][:, 0]
+    assert _angle_deg(least_squares, n) > 8.0
+    p = Params()
+    normal, origin = palm_plane(pts, p.palm_plane_tolerance_m, p.palm_plane_samples)
+    assert _angle_deg(normal, n) < 3.0
+    assert abs((origin - PALM) @ n) < 0.003  # on the palm, not between it and the fingers
