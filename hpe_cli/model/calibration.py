@@ -124,7 +124,10 @@ def path_bend_deg(
     n = len(path) // 3
     a = path[n] - path[0]
     b = path[-1] - path[-1 - n]
-    cos = a @ b / (np.linalg.norm(a) * np.linalg.norm(b))
+    norms = float(np.linalg.norm(a) * np.linalg.norm(b))
+    if norms == 0.0:  # points on top of each other: no direction
+        return float("nan")
+    cos = a @ b / norms
     return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 

@@ -45,6 +45,33 @@ RELAXED_DEG = np.array(
 )
 
 
+def _extended(
+    path: np.ndarray, arc: np.ndarray, length_m: float, step_m: float, jump_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """A fingertip path (N, 3) m, tip first, with its arc lengths (N,) m, cut before its
+    first step longer than `jump_m` and then continued straight (in its tip → end direction)
+    to `length_m` of arc in steps of `step_m`; unchanged if it has no such step.
+
+    A geodesic path ends at the palm centre. When the palm circle sits off the palm (on a
+    folded thumb, on fingers held together), a stretched finger's path leaves the finger
+    halfway down in one long step to that centre, and only the finger's own line, continued,
+    passes the knuckle it comes from."""
+    jump = np.flatnonzero(np.diff(arc) > jump_m)
+    if not len(jump):
+        return path, arc
+    # the path's step to a palm centre far off the finger is not on the finger
+    path, arc = path[: jump[0] + 1], arc[: jump[0] + 1]
+    if len(path) < 2 or arc[-1] >= length_m or step_m <= 0:
+        return path, arc
+    d = path[-1] - path[0]
+    n = float(np.linalg.norm(d))
+    if n < 1e-9:
+        return path, arc
+    s = np.arange(step_m, length_m - arc[-1] + step_m, step_m)
+    more = path[-1] + s[:, None] * (d / n)
+    return np.concatenate([path, more]), np.concatenate([arc, arc[-1] + s])
+
+
 @dataclass
 class ModelFrame:
     """The model in one frame (camera coordinates, metres, radians)."""
@@ -139,13 +166,23 @@ class ModelTracker:
         r = self.params.palm_search_ratio * self.shape.extra.get("palm_r", res.pre.palm_radius_m)
         return palm_points_near(res, pc, rot[:, 2], r, band, self.params.palm_template_points)
 
-    def _out_of_palm(self, res, tips: np.ndarray, fraction: float) -> np.ndarray:
+    def _out_of_palm(
+        self,
+        res,
+        tips: np.ndarray,
+        fraction: float,
+        centre: np.ndarray | None = None,
+        radius_m: float | None = None,
+    ) -> np.ndarray:
         """Which tips (N, 3) lie farther from the palm centre than the palm radius plus
-        `fraction` of a finger (a NaN tip does not)."""
+        `fraction` of a finger (a NaN tip does not); the frame's palm circle unless `centre`
+        (3,) m and `radius_m` are given."""
         finger = float(np.median(self.shape.finger_lengths))
-        reach = res.pre.palm_radius_m + fraction * finger
+        if centre is None or radius_m is None:
+            centre, radius_m = res.pre.palm_center, res.pre.palm_radius_m
+        reach = radius_m + fraction * finger
         with np.errstate(invalid="ignore"):
-            return np.linalg.norm(tips - res.pre.palm_center, axis=1) >= reach
+            return np.linalg.norm(tips - centre, axis=1) >= reach
 
     def _n_stretched(self, res) -> int:
         """How many of the frame's fingertip candidates are stretched out of the palm."""
@@ -162,16 +199,31 @@ class ModelTracker:
         return self._n_stretched(res) >= self.params.min_fingers_for_detection
 
     def _keep_stretched_tips(
-        self, res, tips: np.ndarray, knuckles: np.ndarray | None = None
+        self,
+        res,
+        tips: np.ndarray,
+        rot: np.ndarray,
+        pos: np.ndarray,
+        knuckles: np.ndarray | None = None,
     ) -> np.ndarray:
         """The fingertips to report: the model's assignment, plus each pipeline tip that is
         clearly a finger stretched out of the palm and not yet reported (the model declined
         to align it, or aligned it as a knuckle that its chain could not reach as a tip), in
         its pipeline slot if free, else in the nearest free slot; not one of `knuckles`
-        (K, 3), the path ends the model aligned as knuckles within their chains' reach."""
+        (K, 3), the path ends the model aligned as knuckles within their chains' reach.
+
+        Out of the palm means out of the frame's palm circle, and, where that circle lies
+        off the model's palm at (rot, pos) by more than its calibrated radius, out of the
+        model's palm too: under a fist the frame's circle may lie on the forearm, and the
+        fist's knuckles then lie a finger's length from it."""
         out = tips.copy()
-        same = self.params.same_tip_m
-        far = self._out_of_palm(res, res.fingertips, self.params.reported_fraction)
+        p = self.params
+        same = p.same_tip_m
+        far = self._out_of_palm(res, res.fingertips, p.reported_fraction)
+        pc = palm_center(self.shape, rot, pos)
+        palm_r = self.shape.extra.get("palm_r", res.pre.palm_radius_m)
+        if np.linalg.norm(res.pre.palm_center - pc) > palm_r:
+            far &= self._out_of_palm(res, res.fingertips, p.reported_fraction, pc, palm_r)
         for f in np.flatnonzero(far):
             t = res.fingertips[f]
             used = np.isfinite(out[:, 0])
@@ -213,6 +265,14 @@ class ModelTracker:
         turn = Rotation.from_rotvec(z * p.detection_gain * phi).as_matrix()
         return turn @ rot
 
+    def _slide_toward(self, pc: np.ndarray, detected: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """ICP of a smooth palm patch also hardly pins where along the palm's plane it lies
+        (point to plane, it slides on itself): move the palm centre pc (3,) m that fraction
+        `detection_gain` of the way toward the detected one, within the plane of unit
+        `normal`."""
+        d = detected - pc
+        return pc + self.params.detection_gain * (d - (d @ normal) * normal)
+
     def _track_pose(self, res, dt_s: float) -> tuple[str, str]:
         """Global pose from the previous one by ICP of the palm onto the template; else a
         re-initialisation from a reliable detection; else the pose is held."""
@@ -235,6 +295,7 @@ class ModelTracker:
                 rot = icp.rotation
                 if reliable:
                     rot = self._turn_toward_detection(res, rot)
+                    pc = self._slide_toward(pc, palm_center(self.shape, *det), rot[:, 2])
                 self.rotation = rot
                 self.position = wrist_for_palm_center(self.shape, rot, pc)
                 return "ok", ""
@@ -322,8 +383,11 @@ class ModelTracker:
 
     def _n_fit(self, res, rot: np.ndarray, pos: np.ndarray) -> int:
         """How many of the frame's fingertip candidates fit the model's chains posed by
-        (rot, pos)."""
-        paths, _ = self._assign(res, rot, pos)
+        (rot, pos), by the plain assignment (`_assign` without gating, where a candidate that
+        fits no finger may take one and then fail it): the more cautious count for deciding
+        between two poses (gated, a fist's knuckles fit as four fingers of a palm on the
+        forearm)."""
+        paths, _ = self._assign(res, rot, pos, gate=False)
         return sum(q is not None for q in paths)
 
     def update(self, res, t_s: float) -> ModelFrame:
@@ -375,19 +439,20 @@ class ModelTracker:
             pc = palm_center(self.shape, rot, pos)
             pos_k = wrist_for_palm_center(self.shape, rot_d, pc)
             best = None
+            n_held = self._n_fit(res, rot, pos)
             for keep_palm, p_c in ((True, pos_k), (False, pos_d)):
-                paths_c, tips_c = self._assign(res, rot_d, p_c)
-                n_c = sum(q is not None for q in paths_c)
-                more = n_c - n_fit >= p.override_extra_fingers if best is None else n_c > best[0]
+                n_c = self._n_fit(res, rot_d, p_c)
+                more = n_c - n_held >= p.override_extra_fingers if best is None else n_c > best[0]
                 if n_c >= p.min_fingers_to_override and more:
-                    best = (n_c, keep_palm, p_c, paths_c, tips_c)
+                    best = (n_c, keep_palm, p_c)
             if best is not None:
-                n_c, keep_palm, pos, paths, tips = best
+                n_c, keep_palm, pos = best
+                paths, tips = self._assign(res, rot_d, pos)
                 self._init_from_detection(res, keep_palm=keep_palm)
                 status = "reinitialised"
                 what = "orientation" if keep_palm else "pose"
-                note = f"{n_fit} fingers fit the tracked pose, {n_c} the detected {what}"
-                rot, n_fit = rot_d, n_c
+                note = f"{n_held} fingers fit the tracked pose, {n_c} the detected {what}"
+                rot, n_fit = rot_d, sum(q is not None for q in paths)
         if fresh and n_fit < p.min_fingers_for_detection:
             # a fresh start must show a hand: enough fingertips that fit the model's chains
             self._reset()
@@ -472,7 +537,7 @@ class ModelTracker:
             tips = np.where(partial[:, None], np.nan, tips)
         else:
             knuckles = np.zeros((0, 3))
-        tips = self._keep_stretched_tips(res, tips, knuckles)
+        tips = self._keep_stretched_tips(res, tips, rot, pos, knuckles)
         measured = np.array([a.case != "none" for a in al])
         cases = [a.case for a in al]
         decay = 1.0 / max(p.relax_frames, 1)
@@ -547,7 +612,7 @@ class ModelTracker:
             paths.append(((q - pos) @ rot) @ m)
         return np.array(tips).reshape(-1, 3), paths
 
-    def _assign(self, res, rot: np.ndarray, pos: np.ndarray):
+    def _assign(self, res, rot: np.ndarray, pos: np.ndarray, gate: bool = True):
         """Fingertip candidates to fingers with the model: the direction from each chain's
         root to a candidate must fit that chain's first-joint ranges (flexion, abduction) and
         lie within its reach; optimal assignment, an empty slot rather than a poor match.
@@ -571,6 +636,9 @@ class ModelTracker:
         wide = np.zeros((len(paths), 5))
         for c, q in enumerate(paths):
             arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+            q, arc = _extended(
+                q, arc, float(length.max()), p.path_extension_step_m, p.max_path_step_m
+            )
             for f in range(5):
                 rel = q[0] - self.shape.roots[f]
                 dist = float(np.linalg.norm(rel))
@@ -591,10 +659,15 @@ class ModelTracker:
                 wide[c, f] = p.identity_root_weight * max(miss - p.finger_width_m, 0) / length[f]
         big = 1e6
         # the root's side decides between fingers; a path that passes more than a finger's
-        # width from the root is not that finger's at all
-        rows, cols = linear_sum_assignment(np.where(np.isfinite(cost), cost + side, big))
+        # width from the root is not that finger's at all. A pair that fits worse than
+        # `max_identity_cost_rad` is no option (gating): a candidate that fits no finger (a
+        # knuckle) must not move another candidate off the finger it fits best
+        fits = np.isfinite(cost) & (cost + wide <= p.max_identity_cost_rad)
+        rows, cols = linear_sum_assignment(
+            np.where(fits if gate else np.isfinite(cost), cost + side, big)
+        )
         for c, f in zip(rows, cols, strict=True):
-            if cost[c, f] + wide[c, f] <= p.max_identity_cost_rad:
+            if fits[c, f]:
                 out_p[f], out_t[f] = paths[c], tips[c]
         return out_p, out_t
 

@@ -76,7 +76,7 @@ class ModelParams:
     # `handedness_frames` frames; the one explaining the hand points better wins by this much
     handedness_frames: int = 60  # frames from the first with a hand, tracked with each hand
     hand_margin_m: float = 0.001  # the better hand's mean distance is smaller by at least this
-    detection_gain: float = 0.3  # per frame, pull of the detected turn about the palm normal
+    detection_gain: float = 0.3  # per frame, pull of the detected turn and slide along the palm
     palm_band_m: float = 0.01  # palm points lie within this of the palm's surfaces
     palm_search_ratio: float = 1.1  # palm points lie within this × calibrated palm radius
     min_palm_points: int = 40  # fewer palm points than this: no ICP
@@ -129,6 +129,8 @@ class ModelParams:
     identity_continuity: float = 0.5  # weight of the change of abduction in the identity cost
     identity_root_weight: float = 1.0  # identity cost per chain length a path passes from the root
     finger_width_m: float = 0.016  # a path passing farther than this from a root is not its finger
+    max_path_step_m: float = 0.04  # a longer step of a path leaves its finger (to the palm centre)
+    path_extension_step_m: float = 0.004  # a path cut there is continued in steps of this
     max_identity_cost_rad: float = 0.5  # a candidate fits no finger worse than this
     # smoothing (One-Euro filter, Casiez et al. 2012)
     smoothing: bool = True  # One-Euro filter the joint angles, hand position and rotation

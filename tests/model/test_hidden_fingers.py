@@ -245,3 +245,39 @@ def test_a_hand_turned_edge_on_keeps_its_pose_while_the_pipeline_finds_no_palm(t
     assert (status == FRAME_STATUS["held"]).sum() >= 4
     # the summary counts what the file holds
     assert f"{len(status)} frames, {int(joints.sum())} with a hand" in r.stderr, r.stderr
+
+
+def test_stretched_fingers_held_together_keep_their_tips_with_the_thumb_folded(tmp_path, run_hpe):
+    """`folded-thumb`'s end (the four fingers stretched and held together, the thumb folded
+    across the palm; a left mesh hand at 0.9 m): the palm circle sits on the folded thumb, so
+    each finger's path leaves the finger halfway down in one long step to that centre. Cut at
+    that step and continued along the finger, the paths still pass their own knuckles: of the
+    four fingertips that the pipeline finds (a candidate within 25 mm), 80 % are reported.
+    Judged by the whole path, as before, at most 40 % are."""
+    cap = _synth(
+        run_hpe,
+        tmp_path,
+        "ft",
+        *("--script", "folded-thumb", "--renderer", "mesh", "--anatomy", "random"),
+        *("--seed", "9000", "--hand", "left", "--distance", "0.9", "--fps", "10", "--no-wall"),
+    )
+    (tmp_path / "whole.json").write_text(json.dumps({"model": {"max_path_step_m": 1.0}}))
+    kept = {}
+    for name, extra in {"cut": [], "whole": ["--params", str(tmp_path / "whole.json")]}.items():
+        out = tmp_path / f"{name}.h5"
+        r = run_hpe("track", str(cap), "-o", str(out), "-q", "--hand", "left", *extra)
+        assert r.returncode == 0, r.stderr
+        with h5py.File(out) as f, h5py.File(cap / "ground_truth.h5") as gt:
+            together = gt["timestamps"][:] >= 2.9  # the last keys: abduction 0, thumb folded
+            assert together.sum() >= 7
+            tips = gt["joints"][:, [8, 12, 16, 20]][together]  # index … little tips
+
+            def near(points, tips=tips):  # (F, 4): a point within 25 mm of each true tip
+                d = np.linalg.norm(points[:, None] - tips[:, :, None], axis=-1)
+                return (np.where(np.isnan(d), np.inf, d) < 0.025).any(axis=2)
+
+            found = near(f["candidates"][:][together])
+            assert found.sum() >= 10
+            kept[name] = float(near(f["fingertips"][:][together])[found].mean())
+    assert kept["cut"] >= 0.8, kept
+    assert kept["whole"] <= 0.4, kept

@@ -50,3 +50,37 @@ def test_the_palm_stays_on_the_hand_when_the_palm_circle_jumps_to_the_forearm(
     err = np.linalg.norm(est - gt, axis=2).mean(axis=1)
     assert np.isfinite(err).all()
     assert err.max() < 0.03, np.round(err * 1000)
+
+
+def test_the_palm_does_not_slide_along_itself_while_the_fingers_bend(tmp_path):
+    """`relaxed` (open → relaxed → bent → open): point-to-plane ICP of a smooth palm hardly
+    pins where along its plane the palm lies, and frame after frame the fitted palm slid
+    toward the fingers (the wrist 26 mm off on average). Pulled a little toward the frame's
+    detected palm centre each frame, as its turn is, the wrist stays within 15 mm on average,
+    less than two thirds of the error without that pull."""
+    from hpe_cli.model.params import ModelParams
+
+    cap = tmp_path / "cap"
+    write_synthetic(
+        cap,
+        script="relaxed",
+        seed=6000,
+        hand="right",
+        distance_m=0.5,
+        fps=10.0,
+        anatomy="random",
+        renderer="capsules",
+        wall=False,
+    )
+    gt = read_pose_sequence(cap / GROUND_TRUTH).joints[:, 0]
+    err = {}
+    for gain in (ModelParams().detection_gain, 0.0):
+        out = tmp_path / f"gain-{gain}.h5"
+        run_track(
+            CaptureRequest(cap), out, quiet=True, model_params=ModelParams(detection_gain=gain)
+        )
+        est = read_pose_sequence(out).joints[:, 0]
+        err[gain] = float(np.linalg.norm(est - gt, axis=1).mean())
+    pulled, free = err[ModelParams().detection_gain], err[0.0]
+    assert pulled < 0.015, err
+    assert pulled < 2 / 3 * free, err
