@@ -290,12 +290,13 @@ class ModelTracker:
             self.last_fit = (icp.fitness, icp.rmse_m)
             pc = palm_center(self.shape, icp.rotation, icp.position)
             det = self._detected(res, self.rotation)
-            off = float(np.linalg.norm(pc - palm_center(self.shape, *det)))
+            det_pc = palm_center(self.shape, *det)
+            off = float(np.linalg.norm(pc - det_pc))
             if icp.ok and off <= p.max_palm_disagreement_m:
                 rot = icp.rotation
                 if reliable:
                     rot = self._turn_toward_detection(res, rot)
-                    pc = self._slide_toward(pc, palm_center(self.shape, *det), rot[:, 2])
+                    pc = self._slide_toward(pc, det_pc, rot[:, 2])
                 self.rotation = rot
                 self.position = wrist_for_palm_center(self.shape, rot, pc)
                 return "ok", ""
