@@ -3,6 +3,7 @@ the reader and the writer."""
 
 from __future__ import annotations
 
+import math
 import re
 import time
 from pathlib import Path
@@ -44,6 +45,14 @@ def parse_index(index: Path) -> list[tuple[str, float, int]]:
             t = float(m.group(2))
         except ValueError:
             raise HpeError(f"{index}: line {lineno}: bad TIME in {name!r}") from None
+        if not math.isfinite(t):
+            raise HpeError(f"{index}: line {lineno}: TIME of {name!r} is not finite")
+        if out and t < out[-1][1]:
+            # fakenect plays frames in index order, sleeping the TIME differences
+            raise HpeError(
+                f"{index}: line {lineno}: TIME {t:.6f} s of {name!r} is before the previous "
+                f"depth frame's ({out[-1][1]:.6f} s): a recording's times do not run backwards"
+            )
         out.append((name, t, int(m.group(3))))
     if not out:
         raise HpeError(f"{index}: no depth entries (d-…) in the index")

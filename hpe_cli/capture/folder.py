@@ -36,7 +36,14 @@ def list_depth_files(folder: Path) -> list[Path]:
         for p in folder.iterdir()
         if p.suffix.lower() in DEPTH_EXTS and p.is_file() and not p.name.startswith(".")
     ]
-    return sorted(files, key=lambda p: natural_key(p.name))
+    files = sorted(files, key=lambda p: natural_key(p.name))
+    for a, b in zip(files, files[1:], strict=False):
+        if a.stem == b.stem:
+            raise HpeError(
+                f"{folder}: frame {a.stem} is there twice, {a.name} and {b.name}: "
+                "keep one depth image per frame"
+            )
+    return files
 
 
 @contextlib.contextmanager
@@ -86,8 +93,18 @@ def decode_image(path: Path) -> np.ndarray:
         if not data.rstrip(b"\x00").endswith(_PNG_IEND):
             raise CorruptFrameError(f"{path}: truncated PNG (no IEND chunk)")
     cv2 = _cv2()
+    buf = np.frombuffer(data, np.uint8)
     with quiet_stderr():
-        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+        if path.suffix.lower() in (".tif", ".tiff"):
+            ok, pages = cv2.imdecodemulti(buf, cv2.IMREAD_UNCHANGED)
+            if ok and len(pages) > 1:
+                raise HpeError(
+                    f"{path}: a TIFF of {len(pages)} pages; a folder capture has one depth "
+                    "image per file (split the stack into one file per frame)"
+                )
+            img = pages[0] if ok and pages else None
+        else:
+            img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
     if img is None:
         raise CorruptFrameError(f"{path}: cannot decode image")
     return img
@@ -113,12 +130,17 @@ def _read_exr(path: Path) -> np.ndarray:
         with OpenEXR.File(str(path)) as f:
             channels = f.channels()
             if "Z" in channels:
-                pix = channels["Z"].pixels
+                pix = np.asarray(channels["Z"].pixels)
             elif len(channels) == 1:
-                pix = next(iter(channels.values())).pixels
+                pix = np.asarray(next(iter(channels.values())).pixels)
             else:
+                pix = None
+            if pix is None or pix.ndim != 2:
+                # OpenEXR groups R, G, B (and A) into one channel "RGB" of 3 values a pixel
                 names = ", ".join(sorted(channels))
-                raise CorruptFrameError(f"{path}: no 'Z' channel and not single-channel ({names})")
+                raise CorruptFrameError(
+                    f"{path}: no depth channel: expected 'Z' or a single channel, got {names}"
+                )
             return _clean(np.array(pix, dtype=np.float32))
     except CorruptFrameError:
         raise
@@ -163,7 +185,7 @@ def read_timestamps(path: Path, files: list[Path]) -> np.ndarray:
     by_name = {p.name: i for i, p in enumerate(files)}
     out = np.full(len(files), np.nan)
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
+        with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's BOM
             rows = list(csv.reader(fh))
     except (OSError, UnicodeDecodeError) as e:
         raise HpeError(f"{path}: cannot read ({e.__class__.__name__})") from None
@@ -193,6 +215,13 @@ def read_timestamps(path: Path, files: list[Path]) -> np.ndarray:
     if missing.size:
         i = int(missing[0])
         raise HpeError(f"{path}: no row for frame {i} ({files[i].name})")
+    back = np.flatnonzero(np.diff(out) <= 0)
+    if back.size:
+        i = int(back[0])
+        raise HpeError(
+            f"{path}: frame {files[i + 1].name} at {out[i + 1]:g} s is not after frame "
+            f"{files[i].name} at {out[i]:g} s: the times must increase in frame order"
+        )
     return out
 
 

@@ -50,8 +50,16 @@ class Hdf5Capture(Capture):
             if fmt != FORMAT:
                 raise HpeError(f"{path}: not an hpe capture (attribute format={fmt!r})")
             ver = f.attrs.get("format_version")
-            if ver is None or int(ver) > FORMAT_VERSION:
-                raise HpeError(f"{path}: unsupported format_version {ver!r}")
+            ver = ver.item() if isinstance(ver, np.generic) else ver
+            if ver is None:
+                raise HpeError(f"{path}: no format_version attribute")
+            if isinstance(ver, bool) or not isinstance(ver, (int, float)) or ver != int(ver):
+                raise HpeError(f"{path}: format_version {ver!r} is not an integer")
+            if int(ver) > FORMAT_VERSION:
+                raise HpeError(
+                    f"{path}: format_version {int(ver)} is newer than this hpe reads "
+                    f"({FORMAT_VERSION}): update hpe"
+                )
             if "depth" not in f or not isinstance(f["depth"], h5py.Dataset):
                 raise HpeError(f"{path}: no /depth dataset")
             self._depth = f["depth"]

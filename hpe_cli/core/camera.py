@@ -14,6 +14,13 @@ from hpe_cli.core.errors import HpeError
 CAMERA_KEYS = ("fx", "fy", "cx", "cy", "width", "height")
 
 
+# a plausible camera: a field of view (across the image, from the focal length) of a telephoto
+# lens to a fisheye's, and an integer depth unit of at most a metre
+MIN_FOV_DEG = 2.0
+MAX_FOV_DEG = 170.0
+MAX_DEPTH_UNIT_M = 1.0
+
+
 @dataclass(frozen=True)
 class Camera:
     """Intrinsics of a depth camera (pixels); `depth_unit_m` scales integer depth to metres."""
@@ -58,6 +65,25 @@ class Camera:
                 raise HpeError(f"{source}: {k!r} must be positive, got {vals[k]!r}")
         if vals.get("depth_unit_m", 0.001) <= 0:
             raise HpeError(f"{source}: 'depth_unit_m' must be positive")
+        if vals.get("depth_unit_m", 0.001) > MAX_DEPTH_UNIT_M:
+            raise HpeError(
+                f"{source}: 'depth_unit_m' {vals['depth_unit_m']!r} is more than "
+                f"{MAX_DEPTH_UNIT_M:g} m per unit"
+            )
+        for c, size in (("cx", "width"), ("cy", "height")):
+            if not 0.0 <= vals[c] <= vals[size]:
+                raise HpeError(
+                    f"{source}: {c!r} {vals[c]!r} is off the image: the principal point lies "
+                    f"within 0–{vals[size]} ({size})"
+                )
+        for f, size in (("fx", "width"), ("fy", "height")):
+            fov = 2.0 * math.degrees(math.atan(0.5 * vals[size] / vals[f]))
+            if not MIN_FOV_DEG <= fov <= MAX_FOV_DEG:
+                raise HpeError(
+                    f"{source}: {f!r} {vals[f]!r} px gives a field of view of {fov:.3g}° across "
+                    f"the {vals[size]} px {size}; a depth camera's lies within "
+                    f"{MIN_FOV_DEG:g}–{MAX_FOV_DEG:g}°"
+                )
         return cls(**vals)
 
     def scaled_to(self, width: int, height: int) -> Camera:
