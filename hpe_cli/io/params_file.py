@@ -4,6 +4,7 @@ and the model's in a `model` table; every key a field of `Params` or `ModelParam
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -12,9 +13,45 @@ from hpe_cli.core.errors import HpeError
 from hpe_cli.model.params import ModelParams
 from hpe_cli.pipeline.params import Params
 
+_RANGES_BY_UNIT = {  # unit → (lowest, highest) valid value; the widest any parameter needs
+    "count": (1, 10_000),
+    "m": (0.0, 1.0),  # lengths on or around a hand (depths: _DEPTH_RANGE_M)
+    "m/s": (0.0, 100.0),
+    "m²": (0.0, 1.0),
+    "rad": (0.0, math.pi),
+    "°": (0.0, 360.0),
+    "°/s": (0.0, 36_000.0),
+    "s": (0.0, 3600.0),
+    "Hz": (0.0, 1000.0),
+    "—": (0.0, 1000.0),  # ratios, weights, gains
+}
+_DEPTH_RANGE_M = (0.0, 10.0)  # a name with "depth": up to the range of any depth sensor
+_RANGES_BY_NAME = {
+    # the closing's disc: wider than a finger gap it would merge the hand with what is near it,
+    # and a disc of metres is an image of millions of pixels per frame
+    "closing_radius_m": (0.0, 0.05),
+    "icp_min_fitness": (0.0, 1.0),
+}
+
+
+def valid_range(name: str, unit: str) -> tuple[float, float]:
+    """The valid values (lowest, highest) of parameter `name` of unit `unit` (describe_params):
+    percentiles 0–100, gains and fitness 0–1, depths 0–10 m, the unit's range otherwise."""
+    if name in _RANGES_BY_NAME:
+        return _RANGES_BY_NAME[name]
+    if name.endswith("_percentile"):
+        return (0.0, 100.0)
+    if name.endswith("_gain"):
+        return (0.0, 1.0)
+    if unit == "m" and "depth" in name:
+        return _DEPTH_RANGE_M
+    return _RANGES_BY_UNIT.get(unit, (0.0, 1000.0))
+
 
 def _coerce(cls, data: dict, p: Path, where: str = ""):
-    """An instance of dataclass `cls` from {name: value}; one-line HpeError naming `p`."""
+    """An instance of dataclass `cls` from {name: value}; one-line HpeError naming `p`: each
+    value of its type, finite, within its `valid_range`, and a `min_X` no larger than its
+    `max_X`."""
     known = {f.name: f.type for f in fields(cls)}
     out = {}
     for k, v in data.items():
@@ -27,14 +64,30 @@ def _coerce(cls, data: dict, p: Path, where: str = ""):
             out[k] = v
             continue
         want = int if t in ("int", int) else float
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or (want is int and v != int(v)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise HpeError(f"{p}: {where}parameter {k!r} must be {want.__name__}, got {v!r}")
-        if v < 0:
-            raise HpeError(f"{p}: {where}parameter {k!r} must not be negative")
-        if want is int and v < 1:
-            raise HpeError(f"{p}: {where}parameter {k!r} is a count and must be at least 1")
+        if not math.isfinite(v):
+            raise HpeError(f"{p}: {where}parameter {k!r} must be a finite number, got {v!r}")
+        if want is int and v != int(v):
+            raise HpeError(f"{p}: {where}parameter {k!r} must be int, got {v!r}")
+        unit = _unit(k, want)
+        lo, hi = valid_range(k, unit)
+        if not lo <= v <= hi:
+            shown = "" if unit in ("—", "count") else f" {unit}"
+            raise HpeError(
+                f"{p}: {where}parameter {k!r} must be within {lo:g}–{hi:g}{shown}, got {v!r}"
+            )
         out[k] = want(v)
-    return cls(**out)
+    obj = cls(**out)
+    for f in fields(cls):
+        if f.name.startswith("min_") and hasattr(obj, "max_" + f.name[4:]):
+            lo, hi = getattr(obj, f.name), getattr(obj, "max_" + f.name[4:])
+            if lo > hi:
+                raise HpeError(
+                    f"{p}: {where}parameter {f.name!r} ({lo!r}) must not exceed "
+                    f"{'max_' + f.name[4:]!r} ({hi!r})"
+                )
+    return obj
 
 
 def _read_table(p: Path) -> dict:
@@ -136,11 +189,13 @@ def describe_params() -> list[ParamDoc]:
 
 def params_table(table: str) -> str:
     """The Markdown table of one table of the `--params` file (formats/params.md)."""
-    lines = ["| key | default | unit | meaning |", "|---|---|---|---|"]
+    lines = ["| key | default | unit | valid | meaning |", "|---|---|---|---|---|"]
     for d in describe_params():
         if d.table == table:
             default = str(d.default).lower() if isinstance(d.default, bool) else f"{d.default!r}"
-            lines.append(f"| `{d.name}` | {default} | {d.unit} | {d.meaning} |")
+            lo, hi = valid_range(d.name, d.unit)
+            valid = "" if d.unit == "true/false" else f"{lo:g}–{hi:g}"
+            lines.append(f"| `{d.name}` | {default} | {d.unit} | {valid} | {d.meaning} |")
     return "\n".join(lines) + "\n"
 
 

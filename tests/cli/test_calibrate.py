@@ -106,4 +106,5 @@ def test_count_parameters_must_be_at_least_one(open_hands, tmp_path, run_hpe):
         "--params",
         str(params),
     )
-    assert r.returncode == 2 and "at least 1" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "must be within 1–10000" in r.stderr
+    assert "Traceback" not in r.stderr
