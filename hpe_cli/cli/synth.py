@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from hpe_cli.cli.options import force_opt, hand_opt, quiet_opt
+from hpe_cli.cli.options import force_opt, quiet_opt
 
 log = logging.getLogger("hpe")
 
@@ -22,7 +22,13 @@ log = logging.getLogger("hpe")
 )
 @click.option("--list-scripts", is_flag=True, help="List the shipped pose scripts and exit.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
-@hand_opt
+@click.option(
+    "--hand",
+    type=click.Choice(["left", "right"]),
+    default="right",
+    show_default=True,
+    help="The hand to render, its palm toward the camera.",
+)
 @click.option(
     "--scale",
     type=click.FloatRange(0.5, 1.6),
@@ -78,7 +84,7 @@ def command(
     script: str,
     list_scripts: bool,
     seed: int,
-    hand: str | None,
+    hand: str,
     scale: float,
     anatomy: str,
     renderer: str,
@@ -99,7 +105,6 @@ def command(
     """
     from hpe_cli.synth.script import builtin_scripts
 
-    hand = hand or "right"
     if list_scripts:
         for name in builtin_scripts():
             click.echo(name)

@@ -52,6 +52,8 @@ def render(
             camera = camera.scaled_to(cap.camera.width, cap.camera.height)
         idx = select_frames(frames, seq.frames)
         if len(idx) == 0:
+            if not seq.frames:
+                raise HpeError(f"{seq.path}: the pose sequence has no frames")
             raise HpeError(f"{seq.path}: --frames {frames} selects no frame of {seq.frames}")
         progress = Progress(len(idx), label="rendered", quiet=quiet)
         with FrameSink(out, cap.fps, force, inputs=(poses, capture.path)) as sink:

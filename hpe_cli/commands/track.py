@@ -226,6 +226,8 @@ def _track(
 ) -> TrackResult:
     from hpe_cli.core.progress import Progress
 
+    if hints and hasattr(hints, "check_frames"):
+        hints.check_frames(len(cap))
     profile_source = "file" if profile is not None else None
     start = 0
     if cont is not None:
@@ -299,10 +301,12 @@ def _track(
             elif res.found and model:
                 rec["frame_status"] = FRAME_STATUS["fingertips_only"]
             w.append(rec)
-            if res.found or (mf is not None and mf.status == "held"):
-                with_hand += 1  # what the file holds: a held pose is a hand too
-            if res.found:
-                tips_total += int(np.isfinite(res.fingertips[:, 0]).sum())
+            # what the file holds: a held pose is a hand too; a frame the model found no
+            # calibrated hand in is not, whatever the pipeline saw
+            if rec["frame_status"] not in (FRAME_STATUS["no_hand"], FRAME_STATUS["missing_frame"]):
+                with_hand += 1
+                tips = rec.get("fingertips", res.fingertips)
+                tips_total += int(np.isfinite(np.asarray(tips)[:, 0]).sum())
 
         try:
             for fr in _frames_from(cap, start, model_params.resume_warmup_frames):

@@ -10,7 +10,23 @@ from pathlib import Path
 from hpe_cli.core.errors import HpeError
 
 
-def load_hand_positions(path: str | Path) -> dict[int, tuple[float, float, float]]:
+class HandPositions(dict):
+    """frame → (u, v, z) hand positions, and the file they came from (`source`)."""
+
+    source: str = "--hand-positions"
+
+    def check_frames(self, n_frames: int) -> None:
+        """HpeError naming the file if a position is for a frame beyond a capture of
+        `n_frames` frames (it would be silently unused)."""
+        beyond = sorted(f for f in self if f >= n_frames)
+        if beyond:
+            raise HpeError(
+                f"{self.source}: frame {beyond[0]} is outside the capture's frames "
+                f"0…{n_frames - 1} ({len(beyond)} position{'s' * (len(beyond) != 1)} beyond it)"
+            )
+
+
+def load_hand_positions(path: str | Path) -> HandPositions:
     """frame → (u, v, z): pixels, z in metres or NaN when the tracker gives none.
 
     CSV with a header `frame,u,v` and optional `z`; JSON either a list of objects with
@@ -41,7 +57,9 @@ def load_hand_positions(path: str | Path) -> dict[int, tuple[float, float, float
         if reader.fieldnames is None or not {"frame", "u", "v"} <= set(reader.fieldnames):
             raise HpeError(f"{p}: the CSV header must name the columns frame,u,v (and z)")
         rows = list(reader)
-    out: dict[int, tuple[float, float, float]] = {}
+    out = HandPositions()
+    out.source = str(p)
+    first: dict[int, int] = {}
     for i, r in enumerate(rows, start=1):
         try:
             frame = int(r["frame"])
@@ -52,5 +70,8 @@ def load_hand_positions(path: str | Path) -> dict[int, tuple[float, float, float
             raise HpeError(f"{p}: entry {i}: needs an integer frame and numbers u, v (z)") from None
         if not (math.isfinite(u) and math.isfinite(v)) or frame < 0:
             raise HpeError(f"{p}: entry {i}: frame must be ≥ 0 and u, v finite")
+        if frame in out:
+            raise HpeError(f"{p}: entry {i}: frame {frame} is given twice (entry {first[frame]})")
+        first[frame] = i
         out[frame] = (u, v, z)
     return out

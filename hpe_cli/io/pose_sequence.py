@@ -566,6 +566,8 @@ def read_pose_sequence(
                     raise HpeError(f"{path}: /{name} has shape {f[name].shape}, expected {want}")
             idx = select_frames(frames, n)
             if len(idx) == 0:
+                if n == 0:
+                    raise HpeError(f"{path}: the pose sequence has no frames")
                 raise HpeError(f"{path}: --frames {frames} selects no frame of {n}")
             sel = slice(idx.start, idx.stop, idx.step) if idx.step == 1 else np.asarray(idx)
             data: dict[str, np.ndarray] = {}

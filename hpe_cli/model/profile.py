@@ -28,6 +28,14 @@ ROOT_NAMES = ("thumb_cmc", "index_mcp", "middle_mcp", "ring_mcp", "little_mcp")
 _MIRROR = np.diag([-1.0, 1.0, 1.0])
 
 
+# what a human hand's bones measure, far beyond the adult population's range (a newborn's
+# distal phalanx is about 5 mm, the longest adult metacarpal about 80 mm): a profile outside
+# it is a mistake (units, a corrupted file), and every frame would find no such hand
+PHALANX_RANGE_M = (0.003, 0.12)
+RADIUS_RANGE_M = (0.001, 0.03)
+PALM_RADIUS_RANGE_M = (0.01, 0.1)
+
+
 @dataclass
 class Profile:
     """A calibrated hand: its shape plus where it came from and how good it was."""
@@ -101,6 +109,24 @@ class Profile:
                 raise HpeError(f"{source}: invalid calibration profile at {key}: not finite")
         if not np.isfinite(bones).all() or not np.isfinite(pc).all():
             raise HpeError(f"{source}: invalid calibration profile: lengths must be finite")
+        for what, arr, (lo, hi) in (
+            ("phalanx_lengths_m", bones, PHALANX_RANGE_M),
+            ("radii_m", radii, RADIUS_RANGE_M),
+        ):
+            out = (arr < lo) | (arr > hi)
+            if out.any():
+                f, k = divmod(int(np.argmax(out.ravel())), arr.shape[1])
+                raise HpeError(
+                    f"{source}: {what}.{FINGERS[f]}[{k}] = {arr[f, k]:.4g} m is not a human "
+                    f"hand's ({lo * 1000:g}–{hi * 1000:g} mm)"
+                )
+        palm_r = d["palm"].get("radius_m")
+        if palm_r is not None and not PALM_RADIUS_RANGE_M[0] <= palm_r <= PALM_RADIUS_RANGE_M[1]:
+            lo, hi = PALM_RADIUS_RANGE_M
+            raise HpeError(
+                f"{source}: palm.radius_m = {palm_r:.4g} m is not a human hand's "
+                f"({lo * 1000:g}–{hi * 1000:g} mm)"
+            )
         dets = np.linalg.det(frames)
         ortho = np.abs(frames @ np.swapaxes(frames, -1, -2) - np.eye(3)).max(axis=(1, 2))
         bad = np.flatnonzero((np.abs(dets - 1) > 1e-3) | (ortho > 1e-3))

@@ -135,9 +135,17 @@ def parse_script(text: str, src: str) -> dict:
             }
         )
     duration = doc.get("duration", out[-1]["t"])
-    if not isinstance(duration, (int, float)) or duration < 0:
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or duration < 0:
         raise HpeError(f"{src}: duration must be a non-negative number of seconds")
+    if not duration <= MAX_DURATION_S or out[-1]["t"] > MAX_DURATION_S:
+        raise HpeError(f"{src}: a pose script lasts at most {MAX_DURATION_S:g} s, got {duration!r}")
+    if fps > MAX_FPS:
+        raise HpeError(f"{src}: fps must be at most {MAX_FPS:g}, got {fps!r}")
     return {"fps": float(fps), "duration": float(duration), "keys": out}
+
+
+MAX_DURATION_S = 3600.0  # an hour of frames is already 108,000 at 30 fps
+MAX_FPS = 1000.0
 
 
 def builtin_scripts() -> list[str]:
@@ -147,9 +155,12 @@ def builtin_scripts() -> list[str]:
 
 
 def load_script(name_or_path: str) -> tuple[dict, str]:
-    """A shipped script by name (e.g. 'open-close') or a TOML file by path."""
+    """A shipped script by name (e.g. 'open-close') or a TOML file by path. A shipped
+    script's name is that script even where a file or folder of that name is in the current
+    folder (write ./NAME for the file)."""
     p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
+    shipped = name_or_path in builtin_scripts()
+    if not shipped and (p.suffix == ".toml" or p.exists()):
         try:
             text = p.read_text(encoding="utf-8")
         except OSError as e:
@@ -163,13 +174,18 @@ def load_script(name_or_path: str) -> tuple[dict, str]:
     return parse_script(res.read_text(encoding="utf-8"), name_or_path), name_or_path
 
 
-def sample_script(script: dict, fps: float | None = None, name: str = "") -> PoseTrack:
-    """Per-frame parameters of a parsed script at `fps` (default: the script's)."""
+def sample_script(
+    script: dict, fps: float | None = None, name: str = "", max_frames: int | None = None
+) -> PoseTrack:
+    """Per-frame parameters of a parsed script at `fps` (default: the script's); the first
+    `max_frames` frames only if given."""
     from scipy.interpolate import PchipInterpolator
 
     fps = fps or script["fps"]
     keys = script["keys"]
     n = int(np.floor(script["duration"] * fps + 1e-9)) + 1
+    if max_frames is not None:
+        n = min(n, max_frames)
     times = np.arange(n) / fps
     kt = np.array([k["t"] for k in keys])
     cols = np.array([np.concatenate([k["angles"], k["rotate"], k["move"]]) for k in keys])
