@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import logging
+import os
 import sys
 
 import click
@@ -53,7 +54,58 @@ def setup_logging() -> None:
     log.propagate = False
 
 
+EXIT_CODES = {  # docs/errors.md
+    0: "done",
+    1: "processing failed (the work itself, or a bug: run with --debug for the traceback)",
+    2: "usage error or bad input (the message names the file or option)",
+    130: "interrupted by Ctrl-C (SIGINT); the outputs are kept or left as they were",
+    143: "interrupted by SIGTERM; the outputs are kept or left as they were",
+}
+
+
+def _usage_line(e: click.UsageError) -> str:
+    """A click usage error as the tool's one error line: the command, what is wrong, and
+    where the help is."""
+    msg = " ".join(e.format_message().split())
+    path = e.ctx.command_path if e.ctx is not None else "hpe"
+    return f"hpe: error: {path}: {msg} (see '{path} --help')"
+
+
 class HpeGroup(click.Group):
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        """Every failure ends in one line on stderr, `hpe: error: …`, and the exit codes of
+        EXIT_CODES; `hpe --debug …` (or HPE_DEBUG=1) shows the traceback of an unexpected
+        error instead."""
+        argv = list(sys.argv[1:] if args is None else args)
+        debug = "--debug" in argv[: argv.index("--")] if "--" in argv else "--debug" in argv
+        debug = debug or os.environ.get("HPE_DEBUG", "") not in ("", "0")
+        try:
+            rv = super().main(argv, prog_name, complete_var, standalone_mode=False, **extra)
+        except click.UsageError as e:
+            click.echo(_usage_line(e), err=True)
+            code = 2
+        except click.ClickException as e:
+            click.echo(f"hpe: error: {' '.join(e.format_message().split())}", err=True)
+            code = e.exit_code
+        except click.Abort:
+            click.echo("hpe: interrupted (SIGINT)", err=True)
+            code = 130
+        except Exception as e:
+            if debug:
+                raise
+            what = " ".join(str(e).split()) or "no message"
+            click.echo(
+                f"hpe: error: internal error ({type(e).__name__}: {what}); this is a bug: "
+                "run again with --debug and report the traceback",
+                err=True,
+            )
+            code = 1
+        else:
+            code = rv if isinstance(rv, int) else 0
+        if not standalone_mode:
+            return code
+        sys.exit(code)
+
     def list_commands(self, ctx: click.Context) -> list[str]:
         return sorted(COMMANDS)
 
@@ -84,7 +136,12 @@ class HpeGroup(click.Group):
 
 @click.group(cls=HpeGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="hpe")
-def cli() -> None:
+@click.option(
+    "--debug",
+    is_flag=True,
+    help="Show the traceback of an unexpected error (for a bug report); also HPE_DEBUG=1.",
+)
+def cli(debug: bool) -> None:
     """Hand pose estimation from Kinect depth captures.
 
     Turns depth captures (folders of depth images, NYU PNGs, fakenect recordings, HDF5)
