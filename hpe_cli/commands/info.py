@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -78,3 +79,107 @@ def run_info(capture: CaptureRequest) -> CaptureInfo:
     """Open `capture` and summarise it."""
     with capture.open() as cap:
         return summarize(cap)
+
+
+def what_is(path: str | Path) -> str:
+    """What `hpe info` describes at `path`: "poses" (an hpe pose sequence, HDF5), "profile"
+    (a calibration profile, JSON) or "capture" (anything else: the capture readers decide)."""
+    p = Path(path)
+    if not p.is_file():
+        return "capture"
+    with p.open("rb") as fh:
+        head = fh.read(8)
+    if head == b"\x89HDF\r\n\x1a\n":
+        import h5py
+
+        try:
+            with h5py.File(p, "r") as f:
+                fmt = f.attrs.get("format", "")
+        except OSError:
+            return "capture"
+        fmt = fmt.decode() if isinstance(fmt, bytes) else str(fmt)
+        from hpe_cli.io.pose_sequence import FORMAT_NAME
+
+        return "poses" if fmt == FORMAT_NAME else "capture"
+    if p.suffix.lower() == ".json":
+        return "profile"
+    return "capture"
+
+
+def describe_poses(path: str | Path) -> dict:
+    """The facts of a pose sequence: frames, statuses, what it holds, where it came from."""
+    from hpe_cli.io.pose_sequence import FRAME_STATUS, read_pose_sequence
+
+    p = Path(path)
+    seq = read_pose_sequence(p, ("timestamps", "frame_status", "joints", "fingertips"))
+    a = seq.attrs
+    names = {code: name for name, code in FRAME_STATUS.items()}
+    counts = {
+        names.get(int(c), str(int(c))): int(n)
+        for c, n in zip(*np.unique(seq.status, return_counts=True), strict=True)
+    }
+    joints = seq.get("joints")
+    tips = seq.get("fingertips")
+    model_joints = (
+        int(np.isfinite(joints[:, 1:4]).all(axis=(1, 2)).sum()) if joints is not None else 0
+    )
+    t = seq.get("timestamps")
+    duration = (
+        float(t[-1] - t[0]) if t is not None and len(t) and np.isfinite(t[[0, -1]]).all() else None
+    )
+    prof = a.get("profile")
+    profile = None
+    if isinstance(prof, dict):
+        profile = {
+            "name": prof.get("name"),
+            "hand": prof.get("hand"),
+            "finger_lengths_mm": {
+                k: round(float(v) * 1000, 1) for k, v in prof.get("finger_lengths_m", {}).items()
+            },
+        }
+    return {
+        "kind": "pose sequence",
+        "path": str(p),
+        "content": a.get("kind", "unknown"),
+        "complete": bool(a.get("complete", True)),
+        "frames": int(seq.frames),
+        "statuses": counts,
+        "frames_with_21_joints": model_joints,
+        "fingertips_per_frame": round(
+            float(np.isfinite(tips[:, :, 0]).sum() / max(len(tips), 1)), 3
+        )
+        if tips is not None
+        else 0.0,
+        "model": a.get("model", "unknown"),
+        "hand": a.get("hand"),
+        "source": a.get("source"),
+        "profile_source": a.get("profile_source"),
+        "profile": profile,
+        "duration_s": round(duration, 6) if duration is not None else None,
+        "tool_version": a.get("tool_version"),
+        "created": a.get("created"),
+    }
+
+
+def describe_profile(path: str | Path) -> dict:
+    """The facts of a calibration profile: hand, lengths, quality, source."""
+    from hpe_cli.model.hand_model import FINGERS
+    from hpe_cli.model.profile import load_profile
+
+    prof = load_profile(path)
+    shape = prof.shape
+    return {
+        "kind": "calibration profile",
+        "path": str(path),
+        "name": prof.name,
+        "hand": prof.hand,
+        "created": prof.created,
+        "finger_lengths_mm": {
+            f: round(float(v) * 1000, 1) for f, v in zip(FINGERS, shape.finger_lengths, strict=True)
+        },
+        "palm_radius_mm": round(float(shape.extra["palm_r"]) * 1000, 1)
+        if "palm_r" in shape.extra
+        else None,
+        "source": prof.source,
+        "quality": prof.quality,
+    }

@@ -169,3 +169,41 @@ def test_info_imports_no_heavy_modules(tmp_path):
     p = subprocess.run([sys.executable, "-c", code, str(d)], capture_output=True, text=True)
     heavy = [ln for ln in p.stdout.splitlines() if ln.startswith("HEAVY:")]
     assert heavy == ["HEAVY:", "HEAVY:"], p.stdout + p.stderr
+
+
+def test_info_describes_a_pose_file_by_what_it_holds(tmp_path):
+    from tests.pose_files import write_estimate
+
+    joints = np.full((6, 21, 3), np.nan)
+    joints[:4] = 0.5  # four frames with the model's 21 joints
+    tips = np.full((6, 5, 3), np.nan)
+    tips[:4, :3] = 0.5  # three fingertips in each of them
+    status = np.array([0, 0, 3, 5, 1, 1], np.uint8)  # ok, ok, reinitialised, held, no hand ×2
+    path = write_estimate(tmp_path / "poses.h5", joints, tips, status)
+    p = hpe("info", str(path), "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["kind"] == "pose sequence" and d["frames"] == 6
+    assert d["statuses"] == {"ok": 2, "reinitialised": 1, "held": 1, "no_hand": 2}
+    assert d["frames_with_21_joints"] == 4 and d["fingertips_per_frame"] == 2.0
+    text = hpe("info", str(path))
+    assert text.returncode == 0 and "held 1" in text.stdout and "no_hand 2" in text.stdout
+
+
+def test_info_describes_a_calibration_profile(tmp_path):
+    from hpe_cli.model.hand_model import HandShape
+    from hpe_cli.model.profile import Profile, write_profile
+
+    shape = HandShape.default(scale=1.1)
+    write_profile(tmp_path / "me.json", Profile(shape, name="me"))
+    p = hpe("info", str(tmp_path / "me.json"), "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["kind"] == "calibration profile" and d["name"] == "me" and d["hand"] == "right"
+    lengths = np.array(list(d["finger_lengths_mm"].values()))
+    assert np.allclose(lengths, shape.finger_lengths * 1000, atol=0.06)
+
+
+def test_info_on_a_broken_profile_names_it(tmp_path):
+    (tmp_path / "bad.json").write_text('{"hand": "right"}')
+    assert_one_line_error(hpe("info", str(tmp_path / "bad.json")), "bad.json")
