@@ -76,7 +76,7 @@ def json_document(data: PoseSequence, units: str = "m") -> dict[str, Any]:
     frames = [
         {
             "frame": int(i),
-            "time": times[k],
+            "time_s": times[k],
             "status": str(status[k]),
             "joints": [p if ok else None for p, ok in zip(rows[k], known[k].tolist(), strict=True)],
         }

@@ -84,8 +84,39 @@ SERIES: dict[str, Series] = {
     "icp_fitness": Series((), "f4", np.nan, "", "palm ICP: fraction of matched points"),
     "icp_rmse": Series((), "f4", np.nan, "m", "palm ICP residual"),
 }
+
+
+def dataset_attrs(name: str) -> dict[str, Any]:
+    """What a dataset of the format says of itself (formats/pose_sequence.md): `units` (SI,
+    "1" for a pure number, "code" for a code), `description`, and where they apply the codes,
+    the quaternion's component order, the order of the fingers, the coordinate frame."""
+    if name in SERIES:
+        sp = SERIES[name]
+        units = sp.unit or ("code" if sp.dtype == "u1" else "1")
+        out: dict[str, Any] = {"units": units, "description": sp.meaning, "per": "frame"}
+    elif name in RAGGED:
+        out = {"units": "m", "description": RAGGED_MEANING[name], "per": "point"}
+    else:
+        out = {"description": STATIC.get(name, "")}
+    if name == "frame_status":
+        out["codes"] = FRAME_STATUS
+    elif name == "alignment_case":
+        out["codes"] = ALIGNMENT_CASE
+        out["order"] = "thumb,index,middle,ring,little"
+    elif name == "global_rotation":
+        out["quaternion_order"] = "w,x,y,z"
+    elif name in ("fingertips", "fingers_measured", "paths/offsets"):
+        out["order"] = "thumb,index,middle,ring,little"
+    if out.get("units") == "m" and name not in ("palm_radius", "icp_rmse"):
+        out["coordinate_frame"] = "camera: x right, y down, z forward (metres)"
+    if out.get("units") == "px":
+        out["coordinate_frame"] = "image: u right, v down, pixel centres at integers"
+    return out
+
+
 # Datasets that grow by rows of their own (not one per frame): name → (row shape, dtype).
 RAGGED: dict[str, tuple[tuple[int, ...], str]] = {"paths/points": ((3,), "f4")}
+RAGGED_MEANING = {"paths/points": "the geodesic paths' points, tip first (see /paths/offsets)"}
 # Datasets written once: name → meaning.
 STATIC = {
     "joint_names": "joint names, the order of /joints",
@@ -200,9 +231,10 @@ class PoseWriter(StagedWriter):
                 arr = np.asarray(value)
                 if arr.dtype.kind == "U":
                     arr = arr.astype(h5py.string_dtype())
-                self.f.create_dataset(name, data=arr)
+                ds = self.f.create_dataset(name, data=arr)
+                write_attrs(ds, dataset_attrs(name))
             for name, sp in self.series.items():
-                self.f.create_dataset(
+                ds = self.f.create_dataset(
                     name,
                     shape=(0, *sp.shape),
                     maxshape=(None, *sp.shape),
@@ -212,9 +244,10 @@ class PoseWriter(StagedWriter):
                     compression_opts=4,
                     shuffle=True,
                 )
+                write_attrs(ds, dataset_attrs(name))
             for name in ragged:
                 shape, dtype = RAGGED[name]
-                self.f.create_dataset(
+                ds = self.f.create_dataset(
                     name,
                     shape=(0, *shape),
                     maxshape=(None, *shape),
@@ -223,6 +256,7 @@ class PoseWriter(StagedWriter):
                     compression="gzip",
                     shuffle=True,
                 )
+                write_attrs(ds, dataset_attrs(name))
             self.f.flush()
             self._io.check()
 
