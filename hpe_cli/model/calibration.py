@@ -180,8 +180,6 @@ def anatomical_wrist(
     finger_lengths_m: np.ndarray,
     hand: str,
     normal: np.ndarray,
-    middle_bend: float = float("nan"),
-    bent_deg: float = ModelParams.bent_finger_deg,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The wrist (radiocarpal joint, the hand frame's origin) (3,) m in camera coordinates
     and the palm's orientation (3, 3) (hand frame → camera), from the calibrated knuckles.
@@ -192,10 +190,7 @@ def anatomical_wrist(
     from hand length, as they do the phalanges) and radio-ulnarly by the measured knuckle
     span (index → little MCP); turned to fit three directions equally: their span onto the
     measured one, the hand's axis (+y) onto the stretched middle finger (MCP → tip of `mcps`,
-    `tips` (5, 3) m; the middle finger's rest direction is the axis of the hand; of a finger
-    whose path bends by `middle_bend` degrees, that share of `bent_deg` of its chord's part
-    along the normal is left out: a curled finger's chord tilts toward its palm side, and a
-    palm length behind the knuckles that tilt moved the wrist by 3–4 cm) and the palm
+    `tips` (5, 3) m; the middle finger's rest direction is the axis of the hand) and the palm
     normal (+z) onto `normal` (unit, toward the back of the hand); and placed on the measured
     knuckles' centroid. The wrist is where that puts the average hand's origin, a palm length
     behind the knuckles. The palm circle's far side (the forearm cut) is not used: the circle
@@ -206,14 +201,8 @@ def anatomical_wrist(
     breadth = float(np.linalg.norm(span) / np.linalg.norm(avg[3] - avg[0]))
     m = np.array([-1.0 if hand == "left" else 1.0, 1.0, 1.0])
     local = avg * np.array([breadth, size, size]) * m  # (4, 3) the knuckles, wrist at 0
-    n = normal / np.linalg.norm(normal)
-    axis = tips[2] - mcps[2]
-    if np.isfinite(middle_bend):
-        # a curled finger's chord leaves the palm's plane toward its palm side: that part of
-        # it is not the hand's axis
-        axis -= min(middle_bend / bent_deg, 1.0) * (axis @ n) * n
     a = np.stack([local[3] - local[0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    b = np.stack([span, axis, n])
+    b = np.stack([span, tips[2] - mcps[2], normal])
     rot = _fit_rotation(
         a / np.linalg.norm(a, axis=1, keepdims=True), b / np.linalg.norm(b, axis=1, keepdims=True)
     )
@@ -370,7 +359,7 @@ def calibrate_frame(
         tips.copy(),
         fl,
         rot,
-        anatomical_wrist(mcps, tips, fl, hand, rot[:, 2], bends[2], params.bent_finger_deg)[0],
+        anatomical_wrist(mcps, tips, fl, hand, rot[:, 2])[0],
         pre.palm_center.copy(),
         pre.palm_radius_m,
         d,

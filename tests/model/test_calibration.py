@@ -97,28 +97,6 @@ def test_the_calibrated_wrist_lies_at_the_true_wrist(random_open_hands):
     assert np.mean(medians) < WRIST_MEAN_BOUND_M, np.round(np.array(medians) * 1000, 1)
 
 
-def test_a_curled_middle_finger_does_not_tilt_the_calibrated_wrist():
-    """A relaxed hand's middle finger curls toward the palm, so its MCP → tip chord leaves
-    the palm's plane. Taken for the hand's axis, it swings the wrist (a palm length behind
-    the knuckles) off by several centimetres; told the path's bend, the wrist stays."""
-    from scipy.spatial.transform import Rotation
-
-    from hpe_cli.model.calibration import anatomical_wrist
-
-    joints, _ = forward_kinematics(SHAPE, _angles(20, 40, 27))
-    rot = Rotation.from_euler("xyz", [170, 10, -5], degrees=True).as_matrix()
-    at = np.array([0.02, -0.01, 0.6])
-    cam = joints @ rot.T + at
-    mcps, tips = cam[[2, 5, 9, 13, 17]], cam[[4, 8, 12, 16, 20]]
-    fl = SHAPE.finger_lengths
-    bend = path_bend_deg(_path(joints, 2))
-    assert bend > 40.0
-    told, _ = anatomical_wrist(mcps, tips, fl, "right", rot[:, 2], bend)
-    blind, _ = anatomical_wrist(mcps, tips, fl, "right", rot[:, 2])
-    assert np.linalg.norm(told - at) < 0.008
-    assert np.linalg.norm(blind - at) > 0.02
-
-
 def _arc_webs_camera(shift_m: float = 0.0):
     """The average hand's three finger webs and fingertips in a camera frame (palm facing the
     camera 0.6 m away, fingers up the image), the webs `shift_m` along the hand's axis."""
