@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import io
 import math
 import os
 import re
@@ -47,22 +48,33 @@ def list_depth_files(folder: Path) -> list[Path]:
 
 
 @contextlib.contextmanager
-def quiet_stderr() -> Iterator[None]:
-    """Silence C libraries (libpng, libtiff) that print to fd 2 while decoding a bad file."""
+def quiet_stderr(fds: tuple[int, ...] = (2,)) -> Iterator[None]:
+    """Silence C libraries (libpng, libtiff) that print to fd 2 while decoding a bad file
+    (OpenEXR's bindings print to fd 1 too: give `fds` (1, 2))."""
+    import sys
+
+    sys.stdout.flush()
+    saved: list[tuple[int, int]] = []
     try:
-        fd = os.dup(2)
+        for fd in fds:
+            saved.append((fd, os.dup(fd)))
     except OSError:
+        for _, copy in saved:
+            os.close(copy)
         yield
         return
     try:
         with open(os.devnull, "wb") as null:
-            os.dup2(null.fileno(), 2)
+            for fd, _ in saved:
+                os.dup2(null.fileno(), fd)
             try:
                 yield
             finally:
-                os.dup2(fd, 2)
+                for fd, copy in saved:
+                    os.dup2(copy, fd)
     finally:
-        os.close(fd)
+        for _, copy in saved:
+            os.close(copy)
 
 
 def _cv2():
@@ -92,19 +104,24 @@ def decode_image(path: Path) -> np.ndarray:
             raise CorruptFrameError(f"{path}: not a PNG file")
         if not data.rstrip(b"\x00").endswith(_PNG_IEND):
             raise CorruptFrameError(f"{path}: truncated PNG (no IEND chunk)")
+    if not data:
+        raise CorruptFrameError(f"{path}: empty file")
     cv2 = _cv2()
     buf = np.frombuffer(data, np.uint8)
     with quiet_stderr():
-        if path.suffix.lower() in (".tif", ".tiff"):
-            ok, pages = cv2.imdecodemulti(buf, cv2.IMREAD_UNCHANGED)
-            if ok and len(pages) > 1:
-                raise HpeError(
-                    f"{path}: a TIFF of {len(pages)} pages; a folder capture has one depth "
-                    "image per file (split the stack into one file per frame)"
-                )
-            img = pages[0] if ok and pages else None
-        else:
-            img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+        try:
+            if path.suffix.lower() in (".tif", ".tiff"):
+                ok, pages = cv2.imdecodemulti(buf, cv2.IMREAD_UNCHANGED)
+                if ok and len(pages) > 1:
+                    raise HpeError(
+                        f"{path}: a TIFF of {len(pages)} pages; a folder capture has one depth "
+                        "image per file (split the stack into one file per frame)"
+                    )
+                img = pages[0] if ok and pages else None
+            else:
+                img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+        except cv2.error:
+            img = None
     if img is None:
         raise CorruptFrameError(f"{path}: cannot decode image")
     return img
@@ -127,7 +144,10 @@ def _read_exr(path: Path) -> np.ndarray:
     import OpenEXR
 
     try:
-        with OpenEXR.File(str(path)) as f:
+        # the bindings print the decoder's complaints (to Python's stdout, where
+        # `hpe info --json` writes)
+        quiet = contextlib.redirect_stdout(io.StringIO())
+        with quiet, quiet_stderr((1, 2)), OpenEXR.File(str(path)) as f:
             channels = f.channels()
             if "Z" in channels:
                 pix = np.asarray(channels["Z"].pixels)

@@ -87,6 +87,13 @@ class Hdf5Capture(Capture):
             else:
                 self.times = None
             self.source = attr_str(f.attrs.get("source", ""))
+        except HpeError:
+            self._f.close()
+            raise
+        except (KeyError, OSError, RuntimeError, ValueError, TypeError) as e:
+            self._f.close()
+            what = " ".join(str(e).split())
+            raise HpeError(f"{path}: damaged HDF5 capture ({type(e).__name__}: {what})") from None
         except BaseException:
             self._f.close()
             raise
@@ -101,8 +108,9 @@ class Hdf5Capture(Capture):
     def read(self, i: int) -> np.ndarray:
         try:
             units = self._depth[i]
-        except (OSError, RuntimeError) as e:
-            raise CorruptFrameError(f"{self.path}: frame {i} unreadable ({e})") from None
+        except (OSError, RuntimeError, KeyError, ValueError) as e:
+            what = " ".join(str(e).split())
+            raise CorruptFrameError(f"{self.path}: frame {i} unreadable ({what})") from None
         return units.astype(np.float32) * np.float32(self.camera.depth_unit_m)
 
     def close(self) -> None:

@@ -100,7 +100,7 @@ def write_synthetic(
     from hpe_cli.core.progress import Progress
 
     parsed, name = load_script(script)
-    track = sample_script(parsed, fps=fps, name=name, max_frames=max_frames)
+    track = sample_script(parsed, fps=fps, name=name)
     n = len(track.times) if max_frames is None else min(max_frames, len(track.times))
     shape, anat = _hand(anatomy, seed, scale, hand)
     from hpe_cli.synth.mesh_hand import Flesh, random_flesh

@@ -37,6 +37,8 @@ def load_hand_positions(path: str | Path) -> HandPositions:
         text = p.read_text(encoding="utf-8")
     except OSError as e:
         raise HpeError(f"{p}: cannot read hand positions ({e.strerror})") from None
+    except UnicodeDecodeError:
+        raise HpeError(f"{p}: not UTF-8 text (hand positions are CSV or JSON)") from None
     rows: list[dict] = []
     if p.suffix.lower() == ".json":
         try:

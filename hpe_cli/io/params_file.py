@@ -95,6 +95,8 @@ def _read_table(p: Path) -> dict:
         text = p.read_text(encoding="utf-8")
     except OSError as e:
         raise HpeError(f"{p}: cannot read parameters ({e.strerror})") from None
+    except UnicodeDecodeError:
+        raise HpeError(f"{p}: not UTF-8 text (parameters are JSON or TOML)") from None
     try:
         data = tomllib.loads(text) if p.suffix.lower() == ".toml" else json.loads(text)
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:

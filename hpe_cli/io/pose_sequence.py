@@ -547,7 +547,11 @@ def open_pose_sequence(path: str | Path) -> Any:
         f = h5py.File(path, "r")
     except OSError:
         raise HpeError(f"{path}: not an HDF5 file or unreadable") from None
-    fmt = attr_str(f.attrs.get("format", ""))
+    try:
+        fmt = attr_str(f.attrs.get("format", ""))
+    except (KeyError, OSError, RuntimeError, ValueError, TypeError):
+        f.close()
+        raise HpeError(f"{path}: damaged HDF5 file (its attributes are unreadable)") from None
     if fmt != FORMAT_NAME:
         f.close()
         raise HpeError(
@@ -630,8 +634,9 @@ def read_pose_sequence(
             parents = f["skeleton_parents"][:].astype(np.int64) if "skeleton_parents" in f else None
             attrs = {k: read_attr_json(f, k) for k in f.attrs}
             names_ = frame_status_names(f)
-        except (KeyError, ValueError, OSError) as e:
-            raise HpeError(f"{path}: unreadable pose sequence ({e})") from None
+        except (KeyError, ValueError, OSError, RuntimeError, TypeError) as e:
+            what = " ".join(str(e).split())
+            raise HpeError(f"{path}: unreadable pose sequence ({what})") from None
     return PoseSequence(
         path=path,
         frames=n,

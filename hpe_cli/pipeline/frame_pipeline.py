@@ -96,9 +96,13 @@ class FramePipeline:
         hint: tuple[float, float, float] | None = None,
         missing: bool = False,
     ) -> FrameResult:
-        """One frame; `hint` (u, v, z or NaN) comes from an external hand tracker."""
+        """One frame of depth (H, W) m, 0 where there is none (a non-finite or negative value
+        is none too); `hint` (u, v, z or NaN) comes from an external hand tracker."""
         if missing:
             return FrameResult("missing_frame")
+        depth_m = np.asarray(depth_m, dtype=np.float32)
+        if not np.isfinite(depth_m).all():
+            depth_m = np.where(np.isfinite(depth_m), depth_m, np.float32(0))
         t = {}
         c0 = time.perf_counter()
         p = self.params

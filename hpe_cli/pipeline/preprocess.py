@@ -264,6 +264,8 @@ def _preprocess(
         mask.astype(np.uint8), cv2.MORPH_CLOSE, _disc(params.closing_radius_m * px_per_m)
     )
     dt = cv2.distanceTransform(m8, cv2.DIST_L2, cv2.DIST_MASK_5)
+    # a mask without any background has no finite distance (OpenCV gives about 1e38)
+    np.minimum(dt, float(max(dt.shape)), out=dt)
     arm = None if loc.arm_px is None else loc.arm_px - np.array([u0, v0])
     _restrict_to_free_end(dt, m8, params.hand_reach_m * px_per_m, arm, params.free_end_step_px)
     _restrict_to_palm_end(dt, m8, px_per_m, arm, params)

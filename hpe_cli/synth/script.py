@@ -174,18 +174,13 @@ def load_script(name_or_path: str) -> tuple[dict, str]:
     return parse_script(res.read_text(encoding="utf-8"), name_or_path), name_or_path
 
 
-def sample_script(
-    script: dict, fps: float | None = None, name: str = "", max_frames: int | None = None
-) -> PoseTrack:
-    """Per-frame parameters of a parsed script at `fps` (default: the script's); the first
-    `max_frames` frames only if given."""
+def sample_script(script: dict, fps: float | None = None, name: str = "") -> PoseTrack:
+    """Per-frame parameters of a parsed script at `fps` (default: the script's)."""
     from scipy.interpolate import PchipInterpolator
 
     fps = fps or script["fps"]
     keys = script["keys"]
     n = int(np.floor(script["duration"] * fps + 1e-9)) + 1
-    if max_frames is not None:
-        n = min(n, max_frames)
     times = np.arange(n) / fps
     kt = np.array([k["t"] for k in keys])
     cols = np.array([np.concatenate([k["angles"], k["rotate"], k["move"]]) for k in keys])
