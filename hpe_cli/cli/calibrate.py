@@ -20,7 +20,17 @@ from hpe_cli.cli.options import (
 log = logging.getLogger("hpe")
 
 
-@click.command("calibrate", short_help="Measure a user's hand into a calibration profile.")
+EPILOG = """\b
+Examples:
+  hpe calibrate samples/calibration -o ann.json --name ann  a profile from the best frames
+  hpe calibrate cap/ -o ann.json --frame 12 --hand left     one chosen frame, a left hand
+  hpe calibrate users/ -o profiles/ --recursive             every capture under users/
+"""
+
+
+@click.command(
+    "calibrate", epilog=EPILOG, short_help="Measure a user's hand into a calibration profile."
+)
 @click.argument("input_paths", metavar="INPUT...", nargs=-1, type=click.Path())
 @output_opt(
     "The profile to write (formats/calibration-profile.schema.json); with several inputs a "

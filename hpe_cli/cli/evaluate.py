@@ -8,9 +8,18 @@ import click
 
 from hpe_cli.cli.options import batch_options, force_opt, output_opt, quiet_opt
 
+EPILOG = """\b
+Examples:
+  hpe evaluate poses.h5 cap/ground_truth.h5 --plot curve.png  errors, recall, NYU curve
+  hpe evaluate poses.h5 joint_data.mat --gt-format nyu        against NYU's annotations
+  hpe evaluate runs/*.h5 -o reports/                          a report per pose file
+"""
+
 
 @click.command(
-    "evaluate", short_help="Compare poses with ground truth (errors, recall, NYU curve)."
+    "evaluate",
+    epilog=EPILOG,
+    short_help="Compare poses with ground truth (errors, recall, NYU curve).",
 )
 @click.argument("args", metavar="POSES GROUND_TRUTH | POSES...", nargs=-1, type=click.Path())
 @output_opt(

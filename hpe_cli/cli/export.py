@@ -11,7 +11,17 @@ from hpe_cli.cli.options import batch_options, force_opt, frames_opt, output_opt
 log = logging.getLogger("hpe")
 
 
-@click.command("export", short_help="Export a pose sequence to BVH (animation), CSV or JSON.")
+EPILOG = """\b
+Examples:
+  hpe export poses.h5 -o hand.bvh                          for Blender (Scale 0.01) or MotionBuilder
+  hpe export poses.h5 -o hand.csv --units mm               21 joints per frame, millimetres
+  hpe export poses.h5 -o hand.bvh --frames 30:90 --fps 30  a stretch, resampled
+"""
+
+
+@click.command(
+    "export", epilog=EPILOG, short_help="Export a pose sequence to BVH (animation), CSV or JSON."
+)
 @click.argument("poses", metavar="POSES...", nargs=-1, type=click.Path())
 @output_opt(
     "OUT.bvh, OUT.csv or OUT.json (the suffix chooses the format); with several inputs a "

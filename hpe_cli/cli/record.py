@@ -19,7 +19,15 @@ _REASONS = {
 }
 
 
-@click.command("record", short_help="Record depth from a Kinect v1 into a capture.")
+EPILOG = """\b
+Examples:
+  hpe record mine --seconds 10                      from a Kinect v1 (libfreenect)
+  hpe record mine --frames 300 --rgb --format hdf5  300 frames with colour, one file
+  fakenect rec/ hpe record replayed --frames 30     a recording played through libfreenect
+"""
+
+
+@click.command("record", epilog=EPILOG, short_help="Record depth from a Kinect v1 into a capture.")
 @click.argument("out", type=click.Path())
 @click.option(
     "--frames",

@@ -19,7 +19,17 @@ from hpe_cli.cli.options import (
 log = logging.getLogger("hpe")
 
 
-@click.command("render", short_help="Draw poses over a capture's depth (PNG folder or .mp4).")
+EPILOG = """\b
+Examples:
+  hpe render poses.h5 samples/gestures -o overlay.mp4     a video of the overlay
+  hpe render poses.h5 -o frames/ --frames 0:20 --scale 2  PNGs, twice the size
+  hpe render runs/*.h5 -o renders/ --video                one video per pose file
+"""
+
+
+@click.command(
+    "render", epilog=EPILOG, short_help="Draw poses over a capture's depth (PNG folder or .mp4)."
+)
 @click.argument("args", metavar="POSES [INPUT] | POSES...", nargs=-1, type=click.Path())
 @output_opt(
     "OUT.mp4 (mp4v video at the capture's fps) or a folder of 000000.png … ; with several "

@@ -12,7 +12,17 @@ from hpe_cli.cli.options import force_opt, quiet_opt
 log = logging.getLogger("hpe")
 
 
-@click.command("synth", short_help="Render a synthetic Kinect capture with ground truth.")
+EPILOG = """\b
+Examples:
+  hpe synth cap --script gestures --seed 3                    a scripted hand with ground truth
+  hpe synth cap --anatomy random --renderer mesh --hand left  another adult's left hand
+  hpe synth rec --format fakenect --script open-close         as a libfreenect recording
+"""
+
+
+@click.command(
+    "synth", epilog=EPILOG, short_help="Render a synthetic Kinect capture with ground truth."
+)
 @click.argument("out", type=click.Path(file_okay=False), required=False)
 @click.option(
     "--script",

@@ -19,7 +19,17 @@ from hpe_cli.cli.options import (
 log = logging.getLogger("hpe")
 
 
-@click.command("track", short_help="Track the hand in a capture into an HDF5 pose sequence.")
+EPILOG = """\b
+Examples:
+  hpe track samples/gestures -o poses.h5              calibrates on the capture, 21 joints
+  hpe track cap/ -o poses.h5 --profile ann.json       with a user's profile
+  hpe track captures/ -o poses/ --recursive --jobs 2  a dataset, resumable
+"""
+
+
+@click.command(
+    "track", epilog=EPILOG, short_help="Track the hand in a capture into an HDF5 pose sequence."
+)
 @click.argument("input_paths", metavar="INPUT...", nargs=-1, type=click.Path())
 @output_opt(
     "The pose sequence to write (formats/pose_sequence.md); with several inputs a folder "

@@ -296,3 +296,25 @@ def test_synth_help_describes_the_hand_it_renders():
     )
     hand = r.stdout.split("--hand")[1].split("--scale")[0]
     assert "render" in hand and "profile" not in hand and "thumb" not in hand
+
+
+@pytest.mark.parametrize(
+    "command", ["calibrate", "evaluate", "export", "info", "record", "render", "synth", "track"]
+)
+def test_every_commands_help_ends_with_examples_that_use_its_own_options(command):
+    import importlib
+
+    from hpe_cli.cli.main import COMMANDS
+
+    r = subprocess.run(
+        [sys.executable, "-m", "hpe_cli", command, "--help"], capture_output=True, text=True
+    )
+    assert r.returncode == 0
+    examples = r.stdout.split("Examples:")[1].strip().splitlines()
+    assert 2 <= len(examples) <= 3
+    cmd = importlib.import_module(COMMANDS[command][0]).command
+    names = {o for p in cmd.params for o in getattr(p, "opts", [])}
+    for line in examples:
+        assert f"hpe {command} " in line, line
+        used = re.findall(r"(?<!\S)(--?[a-z][a-z-]*)", line.split(f"hpe {command} ")[1])
+        assert set(used) <= names, (line, set(used) - names)
