@@ -289,6 +289,13 @@ def run_record(
     play = os.environ.get("FAKENECT_PATH")
     source = f"hpe record: Kinect v1 number {device} through libfreenect, 11-bit depth → mm"
     if play:
+        # libfakenect reports a recording it cannot play on stdout and exits the process:
+        # read the recording's index first, to say what is wrong in the tool's own way
+        from hpe_cli.capture.fakenect import INDEX_FILE, parse_index
+
+        if not Path(play).is_dir():
+            raise HpeError(f"{play}: FAKENECT_PATH is not a folder (a fakenect recording)")
+        parse_index(Path(play) / INDEX_FILE)
         source += f" (fakenect playback of {play})"
     sink = _CaptureSink(out, fmt, KINECT_V1, force, source)
     rec = _Recorder(sink, max_frames, max_seconds, queue_size, rgb)

@@ -207,6 +207,14 @@ def case_empty_pose_file(tmp):
     return ["export", str(path), "-o", str(tmp / "x.csv")], "empty.h5"
 
 
+def case_fakenect_unplayable(tmp):
+    """`fakenect REC hpe record …` sets FAKENECT_PATH; libfakenect itself would print its
+    complaint on stdout and exit 1."""
+    (tmp / "rec").mkdir()
+    env = {"FAKENECT_PATH": str(tmp / "rec")}
+    return ["record", str(tmp / "out"), "--frames", "2"], "INDEX.txt", env
+
+
 _BUG = """
 import sys
 import hpe_cli.cli.info as info
@@ -241,16 +249,21 @@ def test_every_row_of_the_table_has_a_case_and_every_case_a_row():
     assert sorted(ROWS) == sorted(CASES)
 
 
-def _run(args: list[str], bug: bool = False) -> subprocess.CompletedProcess:
+def _run(
+    args: list[str], bug: bool = False, env: dict | None = None
+) -> subprocess.CompletedProcess:
+    import os
+
     head = [sys.executable, "-c", _BUG] if bug else [sys.executable, "-m", "hpe_cli"]
-    return subprocess.run([*head, *args], capture_output=True, text=True, cwd=REPO)
+    env = {**os.environ, **(env or {})}
+    return subprocess.run([*head, *args], capture_output=True, text=True, cwd=REPO, env=env)
 
 
 @pytest.mark.parametrize("case", sorted(ROWS))
 def test_an_error_is_one_line_that_names_the_file_and_says_what_the_table_says(case, tmp_path):
     said, code = ROWS[case]
-    args, name = CASES[case](tmp_path)
-    r = _run(args, bug=case == "internal-error")
+    args, name, *env = CASES[case](tmp_path)
+    r = _run(args, bug=case == "internal-error", env=env[0] if env else None)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == code, r.stderr
     assert "Traceback" not in r.stderr
