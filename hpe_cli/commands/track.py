@@ -283,6 +283,7 @@ def _track(
         )
     progress = Progress(len(cap) - start, quiet=quiet)
     with_hand = tips_total = reinit = 0
+    sides: list[float] = []  # the thumb's side where it was recognised (check_hand)
     t0 = time.monotonic()
     if start:
         writer = PoseWriter.resume(out, series, ragged=("paths/points",), inputs=inputs, lock=lock)
@@ -295,6 +296,8 @@ def _track(
         def write(res, t_s: float, mf=None) -> None:
             nonlocal with_hand, tips_total, reinit
             rec = record_of(res, t_s, w)
+            if res.identity is not None and res.identity.confident:
+                sides.append(float(res.identity.thumb_side))
             if mf is not None:
                 rec.update(model_record(mf))
                 reinit += mf.status == "reinitialised"
@@ -331,6 +334,10 @@ def _track(
         if backfill is not None:
             for tf in backfill.flush():
                 write(tf.res, tf.t_s, tf.model)
+    if profile is not None and profile_source == "file":
+        from hpe_cli.commands.calibrate import check_hand
+
+        check_hand(cap.path, hand, sides, "the profile", model_params.min_frames_for_hand)
     return TrackResult(
         out=out,
         frames=w.n - start,

@@ -331,3 +331,16 @@ def test_every_commands_help_ends_with_examples_that_use_its_own_options(command
         assert f"hpe {command} " in line, line
         used = re.findall(r"(?<!\S)(--?[a-z][a-z-]*)", line.split(f"hpe {command} ")[1])
         assert set(used) <= names, (line, set(used) - names)
+
+
+def test_a_hand_told_against_what_the_thumb_shows_is_warned_of(tmp_path):
+    """samples/ shows a right hand, palm toward the camera: calibrating it as a left hand, and
+    tracking it with that left-hand profile, each say so (the joints would be 50 mm off)."""
+    calibration, gestures = REPO / "samples" / "calibration", SAMPLE
+    left = tmp_path / "left.json"
+    r = _run(["calibrate", str(calibration), "-o", str(left), "--hand", "left"])
+    assert r.returncode == 0 and "--hand left is for a left hand" in r.stderr, r.stderr
+    r = _run(["track", str(gestures), "-o", str(tmp_path / "p.h5"), "--profile", str(left), "-q"])
+    assert r.returncode == 0 and "the profile is for a left hand" in r.stderr, r.stderr
+    r = _run(["calibrate", str(calibration), "-o", str(tmp_path / "r.json"), "--hand", "right"])
+    assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
