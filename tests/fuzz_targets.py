@@ -37,13 +37,26 @@ def read_depth_frame(path: Path) -> None:
     assert np.isfinite(d).all() and (d >= 0).all()
 
 
-def read_camera(path: Path) -> None:
-    from hpe_cli.core.camera import load_camera
+def _reader(module: str, name: str) -> Callable[[Path], None]:
+    """A target that reads a file with `module.name` (imported when it runs): it reads, or
+    raises HpeError naming the file in one line."""
 
-    try:
-        load_camera(path)
-    except HpeError as e:
-        _expect_one_line(e, path)
+    def read(path: Path) -> None:
+        import importlib
+
+        load = getattr(importlib.import_module(module), name)
+        try:
+            load(path)
+        except HpeError as e:
+            _expect_one_line(e, path)
+
+    return read
+
+
+read_camera = _reader("hpe_cli.core.camera", "load_camera")
+read_profile = _reader("hpe_cli.model.profile", "load_profile")
+read_params = _reader("hpe_cli.io.params_file", "load_all_params")
+read_hand_positions = _reader("hpe_cli.io.hand_positions", "load_hand_positions")
 
 
 def read_timestamps(path: Path) -> None:
@@ -79,33 +92,6 @@ def read_pgm(path: Path) -> None:
         _expect_one_line(e, path)
         return
     assert raw.shape == (480, 640)
-
-
-def read_profile(path: Path) -> None:
-    from hpe_cli.model.profile import load_profile
-
-    try:
-        load_profile(path)
-    except HpeError as e:
-        _expect_one_line(e, path)
-
-
-def read_params(path: Path) -> None:
-    from hpe_cli.io.params_file import load_all_params
-
-    try:
-        load_all_params(path)
-    except HpeError as e:
-        _expect_one_line(e, path)
-
-
-def read_hand_positions(path: Path) -> None:
-    from hpe_cli.io.hand_positions import load_hand_positions
-
-    try:
-        load_hand_positions(path)
-    except HpeError as e:
-        _expect_one_line(e, path)
 
 
 def read_hdf5(path: Path) -> None:
