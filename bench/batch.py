@@ -39,7 +39,7 @@ def hpe(*args: str) -> list[str]:
 
 
 def synth(out: Path, frames: int, seed: int) -> Path:
-    """A synthetic capture (hpe synth --script gestures --frames N --no-wall), made once."""
+    """A synthetic capture (hpe synth --script gestures --count N --no-wall), made once."""
     if not out.exists():
         from hpe_cli.commands.synth import write_synthetic
 

@@ -107,10 +107,10 @@ def open_hands(tmp_path_factory, run_hpe):
     out = {}
     for name, args in {
         "right": ["--seed", "61", "--distance", "0.6", "--hand", "right"],
-        "left": ["--seed", "62", "--distance", "0.75", "--hand", "left", "--scale", "0.9"],
+        "left": ["--seed", "62", "--distance", "0.75", "--hand", "left", "--hand-scale", "0.9"],
     }.items():
         d = tmp_path_factory.mktemp("cal") / name
-        r = run_hpe("synth", str(d), "--script", "calibration", "--frames", "10", "-q", *args)
+        r = run_hpe("synth", "-o", str(d), "--script", "calibration", "--count", "10", "-q", *args)
         assert r.returncode == 0, r.stderr
         out[name] = d
     return out

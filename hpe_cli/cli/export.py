@@ -15,7 +15,7 @@ EPILOG = """\b
 Examples:
   hpe export poses.h5 -o hand.bvh                          for Blender (Scale 0.01) or MotionBuilder
   hpe export poses.h5 -o hand.csv --units mm               21 joints per frame, millimetres
-  hpe export poses.h5 -o hand.bvh --frames 30:90 --fps 30  a stretch, resampled
+  hpe export poses.h5 -o hand.bvh --frames 30:90 --out-fps 30  a stretch, resampled
 """
 
 
@@ -37,7 +37,8 @@ Examples:
 )
 @frames_opt
 @click.option(
-    "--fps",
+    "--out-fps",
+    "fps",
     type=click.FloatRange(min=0, min_open=True),
     default=None,
     help="BVH: resample onto this frame rate (default: the timestamps' own frames, or their "

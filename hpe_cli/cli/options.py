@@ -209,3 +209,98 @@ def finish_run(summary, how, exit_on_failure: bool = True) -> None:
         click.echo(json.dumps(summary.to_dict()))
     if exit_on_failure and summary.exit_code:
         raise SystemExit(summary.exit_code)
+
+
+# Every option name of every command and its one meaning (README.md's table of options is
+# generated from this: python -m hpe_cli.cli.options; a test checks both that every option a
+# command has is here and that the README's table is up to date).
+OPTION_MEANINGS: dict[str, str] = {
+    "--anatomy": "the hand synth draws: average, random (adult ranges) or an anatomy file",
+    "--camera": "the capture's camera intrinsics (camera.json)",
+    "--count": "write at most N frames",
+    "--device": "which Kinect (libfreenect's device index)",
+    "--distance": "depth of the synthetic palm centre (m)",
+    "--force": "overwrite an existing output",
+    "--format": "the kind of the input capture (auto, folder, nyu, icvl, msra, fakenect, hdf5)",
+    "--fps": "frame rate of the input where it has no timestamps (Hz)",
+    "--frame": "the one frame to use (an index)",
+    "--frames": "the frames to use: A:B, a Python slice of frame indices",
+    "--gt-format": "the kind of the ground truth (hpe, nyu, icvl, msra)",
+    "--gt-frames": "the ground truth's frames to compare: A:B",
+    "--gt-joints": "which of a public dataset's joints are compared: all, standard or exact",
+    "--gt-kinect": "which NYU Kinect's annotations (1 = frontal)",
+    "--hand": "which hand: left or right",
+    "--hand-positions": "rough hand positions per frame from another tracker (CSV or JSON)",
+    "--hand-scale": "the synthetic hand's size relative to an average adult's",
+    "--jobs": "how many captures to process at once",
+    "--json": "print JSON on stdout instead of text",
+    "--list-scripts": "list the shipped pose scripts",
+    "--log-file": "append the whole log (every process) to this file",
+    "--manifest": "a CSV of the inputs (and outputs, profiles, hands) of a batch",
+    "--model": "fit the hand model (--no-model: fingertips only)",
+    "--name": "the user's name in the profile",
+    "--names": "joint names of the BVH (hpe or humanik)",
+    "--no-noise": "synthetic depth without the Kinect error model",
+    "--no-wall": "no wall behind the synthetic body",
+    "--out-fps": "frame rate of the output written (Hz)",
+    "--output": "where the result goes (-o): a file, or a folder for several",
+    "--params": "a JSON or TOML file of pipeline and model parameters",
+    "--plot": "draw the curves into this image",
+    "--profile": "the calibration profile to track with (or average)",
+    "--quiet": "no progress or notices on stderr (-q)",
+    "--recursive": "find every capture under the inputs (-r)",
+    "--renderer": "how synth draws the hand: capsules or mesh",
+    "--resume": "go on with a batch that was interrupted",
+    "--rgb": "also record the colour stream",
+    "--scale": "enlarge the picture by this factor",
+    "--scheduler": "where a batch runs: local processes or a dask scheduler",
+    "--scores": "print every frame's calibration score as JSON",
+    "--script": "the pose script synth plays: a shipped name or a TOML file",
+    "--seconds": "stop after S seconds",
+    "--seed": "the random seed",
+    "--smoothing": "smooth the pose over time (--no-smoothing: raw per frame)",
+    "--strict": "a corrupt frame is an error, not a warning",
+    "--threshold-mm": "the distance within which a fingertip counts as found (mm)",
+    "--to": "the format of the output",
+    "--units": "the length unit of an export (mm, cm or m)",
+    "--up": "the up axis of a BVH export",
+    "--video": "render videos, not folders of PNGs",
+}
+
+
+def options_table() -> str:
+    """README.md's table: each option name, its one meaning, and the commands that have it."""
+    import importlib
+
+    from hpe_cli.cli.main import COMMANDS
+
+    used: dict[str, list[str]] = {}
+    for name, (module, _) in sorted(COMMANDS.items()):
+        for p in importlib.import_module(module).command.params:
+            if isinstance(p, click.Option):
+                used.setdefault(max(p.opts, key=len), []).append(name)
+    missing = sorted(set(used) - set(OPTION_MEANINGS))
+    if missing:
+        raise KeyError(f"options without a meaning in OPTION_MEANINGS: {', '.join(missing)}")
+    rows = ["| option | meaning | commands |", "|---|---|---|"]
+    for opt in sorted(used):
+        rows.append(f"| `{opt}` | {OPTION_MEANINGS[opt]} | {', '.join(used[opt])} |")
+    return "\n".join(rows) + "\n"
+
+
+README_START, README_END = "<!-- options table -->", "<!-- end options table -->"
+
+
+def render_readme(text: str) -> str:
+    """README.md's text with its options table brought up to date."""
+    a = text.index(README_START) + len(README_START)
+    b = text.index(README_END, a)
+    return text[:a] + "\n" + options_table() + text[b:]
+
+
+if __name__ == "__main__":  # python -m hpe_cli.cli.options: regenerate README.md's table
+    import sys
+    from pathlib import Path
+
+    path = Path(sys.argv[1] if len(sys.argv) > 1 else "README.md")
+    path.write_text(render_readme(path.read_text(encoding="utf-8")), encoding="utf-8")

@@ -6,7 +6,7 @@ import logging
 
 import click
 
-from hpe_cli.cli.options import force_opt, quiet_opt
+from hpe_cli.cli.options import force_opt, output_opt, quiet_opt
 
 log = logging.getLogger("hpe")
 
@@ -21,16 +21,20 @@ _REASONS = {
 
 EPILOG = """\b
 Examples:
-  hpe record mine --seconds 10                      from a Kinect v1 (libfreenect)
-  hpe record mine --frames 300 --rgb --format hdf5  300 frames with colour, one file
-  fakenect rec/ hpe record replayed --frames 30     a recording played through libfreenect
+  hpe record -o mine --seconds 10                  from a Kinect v1 (libfreenect)
+  hpe record -o mine.h5 --count 300 --rgb          300 frames with colour, one HDF5 file
+  fakenect rec/ hpe record -o replayed --count 30  a recording played through libfreenect
 """
 
 
 @click.command("record", epilog=EPILOG, short_help="Record depth from a Kinect v1 into a capture.")
-@click.argument("out", type=click.Path())
+@output_opt(
+    "The capture to write: a folder, or one HDF5 file (--to hdf5, or OUT ending .h5/.hdf5).",
+    dir_okay=True,
+)
 @click.option(
-    "--frames",
+    "--count",
+    "frames",
     type=click.IntRange(min=1),
     default=None,
     help="Stop after N depth frames (default: until Ctrl-C).",
@@ -49,7 +53,7 @@ Examples:
     help="Which Kinect (libfreenect's device index).",
 )
 @click.option(
-    "--format",
+    "--to",
     "out_format",
     type=click.Choice(["folder", "hdf5"]),
     default=None,
@@ -60,7 +64,7 @@ Examples:
 @force_opt
 @quiet_opt
 def command(
-    out: str,
+    output: str,
     frames: int | None,
     seconds: float | None,
     device: int,
@@ -73,17 +77,17 @@ def command(
 
     11-bit depth is converted to millimetres (raw 2047 and beyond 10 m = no data, 0); frames
     are written as they arrive, with host-clock timestamps relative to the first frame and
-    the Kinect v1 default intrinsics in camera.json. Stops at --frames / --seconds, on Ctrl-C,
+    the Kinect v1 default intrinsics in camera.json. Stops at --count / --seconds, on Ctrl-C,
     or when the device delivers nothing for 2 s; the capture keeps every frame received.
-    `fakenect REC hpe record OUT` records a libfreenect recording instead of a device;
+    `fakenect REC hpe record -o OUT` records a libfreenect recording instead of a device;
     HPE_LIBFREENECT names another libfreenect.so.0.5.
     """
     from hpe_cli.commands.record import run_record
 
     if frames is not None and seconds is not None:
-        raise click.UsageError("give --frames or --seconds, not both")
+        raise click.UsageError("give --count or --seconds, not both")
     s = run_record(
-        out,
+        output,
         max_frames=frames,
         max_seconds=seconds,
         device=device,

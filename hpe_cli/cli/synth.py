@@ -7,23 +7,27 @@ from pathlib import Path
 
 import click
 
-from hpe_cli.cli.options import force_opt, quiet_opt
+from hpe_cli.cli.options import force_opt, output_opt, quiet_opt
 
 log = logging.getLogger("hpe")
 
 
 EPILOG = """\b
 Examples:
-  hpe synth cap --script gestures --seed 3                    a scripted hand with ground truth
-  hpe synth cap --anatomy random --renderer mesh --hand left  another adult's left hand
-  hpe synth rec --format fakenect --script open-close         as a libfreenect recording
+  hpe synth -o cap --script gestures --seed 3                    a scripted hand, ground truth
+  hpe synth -o cap --anatomy random --renderer mesh --hand left  another adult's left hand
+  hpe synth -o rec --to fakenect --script open-close --count 30  a libfreenect recording
 """
 
 
 @click.command(
     "synth", epilog=EPILOG, short_help="Render a synthetic Kinect capture with ground truth."
 )
-@click.argument("out", type=click.Path(file_okay=False), required=False)
+@output_opt(
+    "The capture to write: a folder (--to folder, fakenect) with OUT/ground_truth.h5.",
+    dir_okay=True,
+    required=False,
+)
 @click.option(
     "--script",
     default="gestures",
@@ -40,7 +44,8 @@ Examples:
     help="The hand to render, its palm toward the camera.",
 )
 @click.option(
-    "--scale",
+    "--hand-scale",
+    "scale",
     type=click.FloatRange(0.5, 1.6),
     default=1.0,
     show_default=True,
@@ -71,7 +76,7 @@ Examples:
     help="Depth of the palm centre in metres at the start of the script.",
 )
 @click.option(
-    "--format",
+    "--to",
     "out_format",
     type=click.Choice(["folder", "fakenect"]),
     default="folder",
@@ -80,9 +85,15 @@ Examples:
     "libfreenect recording (raw 11-bit).",
 )
 @click.option(
-    "--fps", type=click.FloatRange(min=1), default=None, help="Frame rate (default: the script's)."
+    "--out-fps",
+    "fps",
+    type=click.FloatRange(min=1),
+    default=None,
+    help="Frame rate of the capture written (default: the script's).",
 )
-@click.option("--frames", type=click.IntRange(min=1), default=None, help="Render at most N frames.")
+@click.option(
+    "--count", "frames", type=click.IntRange(min=1), default=None, help="Render at most N frames."
+)
 @click.option(
     "--no-noise", is_flag=True, help="Ideal depth: no Kinect error model (still quantised)."
 )
@@ -90,7 +101,7 @@ Examples:
 @force_opt
 @quiet_opt
 def command(
-    out: str | None,
+    output: str | None,
     script: str,
     list_scripts: bool,
     seed: int,
@@ -119,8 +130,9 @@ def command(
         for name in builtin_scripts():
             click.echo(name)
         return
-    if out is None:
-        raise click.UsageError("Missing argument 'OUT'.")
+    if output is None:
+        raise click.UsageError("Missing option '-o' / '--output'.")
+    out = output
     from hpe_cli.commands.synth import write_synthetic
 
     summary = write_synthetic(

@@ -56,7 +56,7 @@ def export(
     out = Path(out)
     fmt = _format_of(out)
     if fmt != "bvh":
-        given = [o for o, v in (("--up", up), ("--names", names), ("--fps", fps)) if v]
+        given = [o for o, v in (("--up", up), ("--names", names), ("--out-fps", fps)) if v]
         if given:
             raise HpeError(
                 f"{out}: {', '.join(given)} {'applies' if len(given) == 1 else 'apply'} to "

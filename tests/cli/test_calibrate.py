@@ -54,7 +54,7 @@ def _calibrated_on(run_hpe, tmp_path, script: str, seed: int):
     path = tmp_path / "script.toml"
     path.write_text(script)
     cap = tmp_path / "c"
-    r = run_hpe("synth", str(cap), "--script", str(path), "--seed", str(seed), "-q")
+    r = run_hpe("synth", "-o", str(cap), "--script", str(path), "--seed", str(seed), "-q")
     assert r.returncode == 0, r.stderr
     r = run_hpe("calibrate", str(cap), "-o", str(tmp_path / "p.json"), "--scores")
     assert r.returncode == 0, r.stderr

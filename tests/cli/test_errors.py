@@ -195,7 +195,7 @@ def case_hand_positions_beyond(tmp):
 
 def case_script_too_long(tmp):
     (tmp / "long.toml").write_text("duration = 1e9\n[[key]]\nt = 0\n")
-    return ["synth", str(tmp / "out"), "--script", str(tmp / "long.toml"), "--frames", "2"], (
+    return ["synth", "-o", str(tmp / "out"), "--script", str(tmp / "long.toml"), "--count", "2"], (
         "long.toml"
     )
 
@@ -212,7 +212,7 @@ def case_fakenect_unplayable(tmp):
     complaint on stdout and exit 1."""
     (tmp / "rec").mkdir()
     env = {"FAKENECT_PATH": str(tmp / "rec")}
-    return ["record", str(tmp / "out"), "--frames", "2"], "INDEX.txt", env
+    return ["record", "-o", str(tmp / "out"), "--count", "2"], "INDEX.txt", env
 
 
 _BUG = """
@@ -294,7 +294,18 @@ def test_timestamps_saved_with_a_byte_order_mark_are_read(tmp_path):
 def test_a_shipped_script_name_is_not_hidden_by_a_folder_of_that_name(tmp_path):
     (tmp_path / "gestures").mkdir()
     r = subprocess.run(
-        [sys.executable, "-m", "hpe_cli", "synth", "out", "--script", "gestures", "--frames", "2"],
+        [
+            sys.executable,
+            "-m",
+            "hpe_cli",
+            "synth",
+            "-o",
+            "out",
+            "--script",
+            "gestures",
+            "--count",
+            "2",
+        ],
         capture_output=True,
         text=True,
         cwd=tmp_path,
@@ -307,7 +318,7 @@ def test_synth_help_describes_the_hand_it_renders():
     r = subprocess.run(
         [sys.executable, "-m", "hpe_cli", "synth", "--help"], capture_output=True, text=True
     )
-    hand = r.stdout.split("--hand")[1].split("--scale")[0]
+    hand = r.stdout.split("--hand")[1].split("--hand-scale")[0]
     assert "render" in hand and "profile" not in hand and "thumb" not in hand
 
 

@@ -390,7 +390,9 @@ def test_synth_force_replaces_no_folder_it_did_not_write(tmp_path):
     (d / "notes.txt").write_text("mine")
     (d / "000000.png").write_bytes(b"not a frame")
     before = checksums(d)
-    r = hpe("synth", d, "--script", "calibration", "--frames", "2", "--no-wall", "--force", "-q")
+    r = hpe(
+        "synth", "-o", d, "--script", "calibration", "--count", "2", "--no-wall", "--force", "-q"
+    )
     error_line(r, d)
     assert checksums(d) == before and sorted(x.name for x in tmp_path.iterdir()) == ["mine"]
 
@@ -444,17 +446,14 @@ def test_a_full_disk_fails_cleanly_for_every_writer(tmpfs, cap, poses, profile):
         (("track", GESTURES, "--profile", profile), "out.h5", 60_000),
         (("render", poses, cap), "r.mp4", 30_000),
         (("render", poses, cap), "frames", 100_000),
-        (("synth", "--script", "calibration", "--frames", "8", "--seed", "1", "--no-wall"),
+        (("synth", "--script", "calibration", "--count", "8", "--seed", "1", "--no-wall"),
          "cap", 300_000),
         (("calibrate", cap), "p.json", 0),
     ]  # fmt: skip
     for args, name, leave in cases:
         final = fs / name
         big = fill(fs, leave)
-        if args[0] == "synth":
-            r = hpe(*args, final, "-q")
-        else:
-            r = hpe(*args, "-o", final, "-q")
+        r = hpe(*args, "-o", final, "-q")
         _full_disk_fails_cleanly(r, fs, final)
         big.unlink()
         assert sorted(x.name for x in fs.iterdir()) == [], name
@@ -479,7 +478,7 @@ def test_a_read_only_folder_is_one_line_before_any_work(tmpfs, cap, profile):
     for args in (
         ("track", cap, "--profile", profile, "-o", fs / "out.h5"),
         ("calibrate", cap, "-o", fs / "p.json"),
-        ("synth", fs / "cap", "--frames", "2", "--no-wall"),
+        ("synth", "-o", fs / "cap", "--count", "2", "--no-wall"),
     ):
         r = hpe(*args, "-q")
         line = error_line(r, fs)

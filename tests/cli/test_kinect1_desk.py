@@ -45,7 +45,7 @@ def test_the_real_recording_is_read_and_tracked(desk, tmp_path, run_hpe):
 @needs_fakenect
 def test_the_real_recording_through_libfreenect_into_record_and_track(desk, tmp_path, run_hpe):
     rec = tmp_path / "rec"
-    r = run_fakenect(desk, "record", str(rec), "--frames", "40", "-q")
+    r = run_fakenect(desk, "record", "-o", str(rec), "--count", "40", "-q")
     assert r.returncode == 0, r.stderr
     r = run_hpe("info", str(rec), "--json")
     assert r.returncode == 0 and '"frames": ' in r.stdout

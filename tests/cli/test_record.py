@@ -71,7 +71,7 @@ def one_line_error(r: subprocess.CompletedProcess) -> str:
 def synth_rec(tmp_path_factory, run_hpe) -> Path:
     """A 5-frame libfreenect recording made by `hpe synth --format fakenect`."""
     rec = tmp_path_factory.mktemp("synth") / "rec"
-    r = run_hpe("synth", str(rec), "--format", "fakenect", "--frames", "5", "--no-wall", "-q")
+    r = run_hpe("synth", "-o", str(rec), "--to", "fakenect", "--count", "5", "--no-wall", "-q")
     assert r.returncode == 0, r.stderr
     return rec
 
@@ -112,7 +112,7 @@ def rgb_rec(tmp_path_factory, synth_rec) -> tuple[Path, list[np.ndarray]]:
 @needs_fakenect
 def test_record_folder_equals_the_recording(tmp_path, synth_rec):
     out = tmp_path / "cap"
-    r = run_fakenect(synth_rec, "record", str(out), "--frames", "4")
+    r = run_fakenect(synth_rec, "record", "-o", str(out), "--count", "4")
     assert r.returncode == 0, r.stdout + r.stderr
     assert "Traceback" not in r.stderr
     assert "recorded 4 depth frames" in r.stderr and "0 dropped" in r.stderr
@@ -146,10 +146,10 @@ def test_record_folder_equals_the_recording(tmp_path, synth_rec):
 
 
 @needs_fakenect
-@pytest.mark.parametrize("name, args", [("cap.h5", []), ("cap", ["--format", "hdf5"])])
+@pytest.mark.parametrize("name, args", [("cap.h5", []), ("cap", ["--to", "hdf5"])])
 def test_record_hdf5(tmp_path, synth_rec, name, args):
     out = tmp_path / name
-    r = run_fakenect(synth_rec, "record", str(out), "--frames", "3", "-q", *args)
+    r = run_fakenect(synth_rec, "record", "-o", str(out), "--count", "3", "-q", *args)
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stderr == ""
     assert out.is_file() and not temporaries(tmp_path)
@@ -172,7 +172,7 @@ def test_record_hdf5(tmp_path, synth_rec, name, args):
 def test_record_rgb(tmp_path, rgb_rec, fmt):
     rec, rgbs = rgb_rec
     out = tmp_path / "cap"
-    r = run_fakenect(rec, "record", str(out), "--rgb", "--frames", "3", "--format", fmt)
+    r = run_fakenect(rec, "record", "-o", str(out), "--rgb", "--count", "3", "--to", fmt)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "recorded 3 depth and 3 RGB frames" in r.stderr
     want = expected_mm(rec)
@@ -196,7 +196,7 @@ def test_record_rgb(tmp_path, rgb_rec, fmt):
 @needs_fakenect
 def test_record_stops_when_the_recording_ends(tmp_path, synth_rec):
     out = tmp_path / "cap"
-    r = run_fakenect(synth_rec, "record", str(out), "--frames", "50")
+    r = run_fakenect(synth_rec, "record", "-o", str(out), "--count", "50")
     assert r.returncode == 0, r.stderr
     warn = [ln for ln in r.stderr.splitlines() if ln.startswith("hpe: warning:")]
     assert len(warn) == 1 and "after 5 depth frames received of the 50" in warn[0], r.stderr
@@ -206,7 +206,7 @@ def test_record_stops_when_the_recording_ends(tmp_path, synth_rec):
 @needs_fakenect
 def test_record_seconds(tmp_path, long_rec):
     out = tmp_path / "cap.h5"
-    r = run_fakenect(long_rec, "record", str(out), "--seconds", "0.4", "-q")
+    r = run_fakenect(long_rec, "record", "-o", str(out), "--seconds", "0.4", "-q")
     assert r.returncode == 0, r.stderr
     with h5py.File(out) as f:
         t = f["timestamps"][:]
@@ -218,7 +218,7 @@ def test_record_seconds(tmp_path, long_rec):
 @needs_fakenect
 def test_ctrl_c_keeps_every_frame_received(tmp_path, long_rec):
     out = tmp_path / "cap"
-    cmd = [FAKENECT, str(long_rec), sys.executable, "-m", "hpe_cli", "record", str(out)]
+    cmd = [FAKENECT, str(long_rec), sys.executable, "-m", "hpe_cli", "record", "-o", str(out)]
     p = subprocess.Popen(
         cmd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=True,
@@ -243,18 +243,20 @@ def test_refuses_to_overwrite_without_force(tmp_path, synth_rec, run_hpe):
     out = tmp_path / "cap"
     out.mkdir()
     (out / "keep.txt").write_text("mine")
-    line = one_line_error(run_hpe("record", str(out), "--frames", "1"))
+    line = one_line_error(run_hpe("record", "-o", str(out), "--count", "1"))
     assert str(out) in line and "exists already" in line and "--force" in line
     assert (out / "keep.txt").read_text() == "mine"
     # --force replaces only a folder that hpe wrote: not this one
-    line = one_line_error(run_fakenect(synth_rec, "record", str(out), "--frames", "1", "--force"))
+    line = one_line_error(
+        run_fakenect(synth_rec, "record", "-o", str(out), "--count", "1", "--force")
+    )
     assert str(out) in line and "only a folder that hpe wrote" in line
     assert (out / "keep.txt").read_text() == "mine"
     (out / "keep.txt").unlink()
     out.rmdir()
-    r = run_fakenect(synth_rec, "record", str(out), "--frames", "1", "-q")
+    r = run_fakenect(synth_rec, "record", "-o", str(out), "--count", "1", "-q")
     assert r.returncode == 0, r.stderr
-    r = run_fakenect(synth_rec, "record", str(out), "--frames", "2", "--force", "-q")
+    r = run_fakenect(synth_rec, "record", "-o", str(out), "--count", "2", "--force", "-q")
     assert r.returncode == 0, r.stderr
     assert len(folder_mm(out)) == 2
 
@@ -264,7 +266,7 @@ def test_library_from_env_var(tmp_path, synth_rec):
     """HPE_LIBFREENECT names the library: fakenect's, without the wrapper."""
     out = tmp_path / "cap"
     env = _env(HPE_LIBFREENECT=FAKENECT_LIBS[0], FAKENECT_PATH=str(synth_rec))
-    cmd = [sys.executable, "-m", "hpe_cli", "record", str(out), "--frames", "2", "-q"]
+    cmd = [sys.executable, "-m", "hpe_cli", "record", "-o", str(out), "--count", "2", "-q"]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=env)
     assert r.returncode == 0, r.stderr
     np.testing.assert_array_equal(folder_mm(out), expected_mm(synth_rec, 2))
@@ -272,7 +274,9 @@ def test_library_from_env_var(tmp_path, synth_rec):
 
 @needs_fakenect
 def test_device_index_beyond_the_devices(tmp_path, synth_rec):
-    line = one_line_error(run_fakenect(synth_rec, "record", str(tmp_path / "o"), "--device", "1"))
+    line = one_line_error(
+        run_fakenect(synth_rec, "record", "-o", str(tmp_path / "o"), "--device", "1")
+    )
     assert "no Kinect number 1" in line and "--device 0" in line
     assert not (tmp_path / "o").exists() and not temporaries(tmp_path)
 
@@ -282,7 +286,7 @@ def test_device_index_beyond_the_devices(tmp_path, synth_rec):
 
 def test_missing_library_is_a_one_line_error(tmp_path):
     env = _env(HPE_LIBFREENECT=str(tmp_path / "nowhere" / "libfreenect.so.0.5"))
-    cmd = [sys.executable, "-m", "hpe_cli", "record", str(tmp_path / "o"), "--frames", "1"]
+    cmd = [sys.executable, "-m", "hpe_cli", "record", "-o", str(tmp_path / "o"), "--count", "1"]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=env)
     line = one_line_error(r)
     assert "sudo apt-get install libfreenect0.5" in line and "HPE_LIBFREENECT" in line
@@ -293,7 +297,7 @@ def test_missing_library_is_a_one_line_error(tmp_path):
 @needs_libfreenect
 def test_no_device_is_a_one_line_error(tmp_path):
     """This machine has no Kinect: the real libfreenect finds none."""
-    cmd = [sys.executable, "-m", "hpe_cli", "record", str(tmp_path / "o"), "--frames", "1"]
+    cmd = [sys.executable, "-m", "hpe_cli", "record", "-o", str(tmp_path / "o"), "--count", "1"]
     env = _env()
     env["LD_LIBRARY_PATH"] = ":".join(
         p for p in env.get("LD_LIBRARY_PATH", "").split(":") if p and "fakenect" not in p
@@ -305,5 +309,5 @@ def test_no_device_is_a_one_line_error(tmp_path):
 
 
 def test_frames_and_seconds_exclude_each_other(tmp_path, run_hpe):
-    r = run_hpe("record", str(tmp_path / "o"), "--frames", "2", "--seconds", "1")
+    r = run_hpe("record", "-o", str(tmp_path / "o"), "--count", "2", "--seconds", "1")
     assert r.returncode == 2 and "not both" in r.stderr and "Traceback" not in r.stderr

@@ -16,7 +16,7 @@ from tests.capture_files import temporaries
 @pytest.fixture(scope="module")
 def cap(tmp_path_factory, run_hpe):
     out = tmp_path_factory.mktemp("render") / "cap"
-    r = run_hpe("synth", str(out), "--frames", "3", "--seed", "2", "--no-wall", "-q")
+    r = run_hpe("synth", "-o", str(out), "--count", "3", "--seed", "2", "--no-wall", "-q")
     assert r.returncode == 0, r.stderr
     return out
 

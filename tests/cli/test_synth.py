@@ -15,18 +15,19 @@ def test_synth_writes_a_capture_that_reads_back(tmp_path, fmt, run_hpe):
     out = tmp_path / "cap"
     r = run_hpe(
         "synth",
+        "-o",
         str(out),
         "--script",
         "open-close",
-        "--frames",
+        "--count",
         "4",
-        "--format",
+        "--to",
         fmt,
         "--seed",
         "4",
         "--hand",
         "left",
-        "--scale",
+        "--hand-scale",
         "0.9",
         "--distance",
         "0.7",
@@ -62,19 +63,19 @@ def test_synth_writes_a_capture_that_reads_back(tmp_path, fmt, run_hpe):
 def test_synth_is_reproducible_and_refuses_to_overwrite(tmp_path, run_hpe):
     a, b = tmp_path / "a", tmp_path / "b"
     for out in (a, b):
-        assert run_hpe("synth", str(out), "--frames", "2", "--seed", "9", "-q").returncode == 0
+        assert run_hpe("synth", "-o", str(out), "--count", "2", "--seed", "9", "-q").returncode == 0
     fa = [f.depth_m for f in open_capture(a)]
     fb = [f.depth_m for f in open_capture(b)]
     np.testing.assert_array_equal(fa, fb)
-    r = run_hpe("synth", str(a), "--frames", "1")
+    r = run_hpe("synth", "-o", str(a), "--count", "1")
     assert r.returncode == 2 and "exists already" in r.stderr and str(a) in r.stderr
-    assert run_hpe("synth", str(a), "--frames", "1", "--force", "-q").returncode == 0
+    assert run_hpe("synth", "-o", str(a), "--count", "1", "--force", "-q").returncode == 0
 
 
 def test_synth_bad_script_is_one_line_error(tmp_path, run_hpe):
     bad = tmp_path / "bad.toml"
     bad.write_text('[[key]]\nt = 0\npose = "wave"\n')
-    r = run_hpe("synth", str(tmp_path / "o"), "--script", str(bad))
+    r = run_hpe("synth", "-o", str(tmp_path / "o"), "--script", str(bad))
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and str(bad) in r.stderr and "wave" in r.stderr
     assert not (tmp_path / "o").exists()
@@ -85,16 +86,16 @@ def test_list_scripts(run_hpe):
     assert r.returncode == 0
     assert {"calibration", "gestures", "open-close"} <= set(r.stdout.split())
     r = run_hpe("synth")
-    assert r.returncode == 2 and "Missing argument 'OUT'" in r.stderr
+    assert r.returncode == 2 and "Missing option '-o' / '--output'" in r.stderr
 
 
 def test_no_noise_capture_is_the_noisy_one_without_its_errors(tmp_path, run_hpe):
     """--no-noise drops the Kinect error model: no pixel is lost to shadow or dropout, so the
     ideal capture has more valid pixels than the noisy one of the same seed, and says so."""
     ideal, noisy = tmp_path / "ideal", tmp_path / "noisy"
-    r = run_hpe("synth", str(ideal), "--frames", "2", "--seed", "3", "--no-noise", "-q")
+    r = run_hpe("synth", "-o", str(ideal), "--count", "2", "--seed", "3", "--no-noise", "-q")
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
-    assert run_hpe("synth", str(noisy), "--frames", "2", "--seed", "3", "-q").returncode == 0
+    assert run_hpe("synth", "-o", str(noisy), "--count", "2", "--seed", "3", "-q").returncode == 0
     with h5py.File(ideal / "ground_truth.h5") as gt:
         assert json.loads(gt.attrs["noise"]) == {}
     with h5py.File(noisy / "ground_truth.h5") as gt:

@@ -17,7 +17,9 @@ from hpe_cli.model.profile import profile_from_json
 @pytest.fixture(scope="module")
 def capture(tmp_path_factory, run_hpe):
     out = tmp_path_factory.mktemp("c") / "cap"
-    r = run_hpe("synth", str(out), "--script", "calibration", "--frames", "6", "--seed", "31", "-q")
+    r = run_hpe(
+        "synth", "-o", str(out), "--script", "calibration", "--count", "6", "--seed", "31", "-q"
+    )
     assert r.returncode == 0, r.stderr
     return out
 
@@ -113,11 +115,11 @@ def tracked(tmp_path_factory, run_hpe):
     """A relaxing hand at 0.65 m (calibrated on itself) and a hand that leaves and returns."""
     out = {}
     for name, args in {
-        "relaxed": ["--script", "relaxed", "--seed", "64", "--distance", "0.65", "--fps", "10"],
-        "leave": ["--script", "leave-return", "--seed", "65", "--fps", "15"],
+        "relaxed": ["--script", "relaxed", "--seed", "64", "--distance", "0.65", "--out-fps", "10"],
+        "leave": ["--script", "leave-return", "--seed", "65", "--out-fps", "15"],
     }.items():
         d = tmp_path_factory.mktemp("trk") / name
-        r = run_hpe("synth", str(d), "-q", *args)
+        r = run_hpe("synth", "-o", str(d), "-q", *args)
         assert r.returncode == 0, r.stderr
         r = run_hpe("track", str(d), "-o", str(d) + ".h5", "-q")
         assert r.returncode == 0, r.stderr
@@ -176,7 +178,7 @@ def _track_pointing(run_hpe, tmp_path, seed: int, hand: str, params: dict[str, d
     )
     cap = tmp_path / "c"
     r = run_hpe(
-        "synth", str(cap), "--script", str(script), "--seed", str(seed), "--hand", hand, "-q"
+        "synth", "-o", str(cap), "--script", str(script), "--seed", str(seed), "--hand", hand, "-q"
     )
     assert r.returncode == 0, r.stderr
     out = {"capture": cap}

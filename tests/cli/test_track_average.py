@@ -22,7 +22,7 @@ def test_a_capture_without_a_calibration_frame_is_tracked_from_the_average_hand(
     script.write_text(POINTING)
     cap = tmp_path / "cap"
     r = run_hpe(
-        "synth", str(cap), "--script", str(script), "--seed", "4202", "--frames", "24", "-q"
+        "synth", "-o", str(cap), "--script", str(script), "--seed", "4202", "--count", "24", "-q"
     )
     assert r.returncode == 0, r.stderr
     out = tmp_path / "p.h5"
@@ -69,7 +69,7 @@ def test_without_hand_or_calibration_frame_the_depth_tells_which_hand_it_is(
     script.write_text(POINTING)
     cap = tmp_path / "cap"
     r = run_hpe(
-        "synth", str(cap), "--script", str(script), "--seed", "4203", "--frames", "24",
+        "synth", "-o", str(cap), "--script", str(script), "--seed", "4203", "--count", "24",
         "--hand", hand, "-q",
     )  # fmt: skip
     assert r.returncode == 0, r.stderr

@@ -110,7 +110,7 @@ def test_bvh_irregular_timestamps_are_resampled(gt, tmp_path):
     pos = np.stack([np.interp(g, t, x) for x in d.position.T], axis=1)
     fk, _ = forward_kinematics(d.profile.shape, angles, rot, pos)
     assert max_error_mm(p, fk).max() < 1.0
-    # regular timestamps with --fps at their own rate: the frames themselves
+    # regular timestamps with --out-fps at their own rate: the frames themselves
     with h5py.File(gt, "r+") as f:
         f["timestamps"][:] = np.arange(FRAMES) * dt
     export(gt, tmp_path / "c.bvh", fps=FPS, units="mm")

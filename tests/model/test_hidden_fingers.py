@@ -115,7 +115,7 @@ def test_the_thumb_cannot_fold_its_tip_onto_its_cmc():
 
 def _synth(run_hpe, tmp_path, name: str, *args: str):
     cap = tmp_path / name
-    r = run_hpe("synth", str(cap), "-q", *args)
+    r = run_hpe("synth", "-o", str(cap), "-q", *args)
     assert r.returncode == 0, r.stderr
     return cap
 
@@ -133,9 +133,9 @@ def test_track_folds_the_thumb_across_the_palm(tmp_path, run_hpe):
         "folded-thumb",
         "--seed",
         "3301",
-        "--fps",
+        "--out-fps",
         "10",
-        "--frames",
+        "--count",
         "22",
     )
     prof = tmp_path / "true.json"
@@ -161,7 +161,9 @@ def test_a_fist_reports_no_knuckles_as_fingertips(tmp_path, run_hpe):
     """open-close (open, a fist, open), tracked with its own calibration: at most 0.2 false
     fingertips per frame (the knuckles that end the paths of curled fingers were reported),
     while every extended fingertip is still found (recall 0.95 or more)."""
-    cap = _synth(run_hpe, tmp_path, "oc", "--script", "open-close", "--seed", "3401", "--fps", "10")
+    cap = _synth(
+        run_hpe, tmp_path, "oc", "--script", "open-close", "--seed", "3401", "--out-fps", "10"
+    )
     out = tmp_path / "oc.h5"
     r = run_hpe("track", str(cap), "-o", str(out), "-q")
     assert r.returncode == 0, r.stderr
@@ -212,7 +214,7 @@ def test_a_pinch_reports_no_thumb_knuckle_as_a_fingertip(tmp_path, run_hpe):
     false, recall = [], []
     for renderer in ("capsules", "mesh"):
         cap = _synth(
-            run_hpe, tmp_path, renderer, "--script", str(script), "--seed", "3503", "--fps",
+            run_hpe, tmp_path, renderer, "--script", str(script), "--seed", "3503", "--out-fps",
             "10", "--anatomy", "random", "--renderer", renderer,
         )  # fmt: skip
         out = tmp_path / f"{renderer}.h5"
@@ -232,7 +234,7 @@ def test_a_hand_turned_edge_on_keeps_its_pose_while_the_pipeline_finds_no_palm(t
     max_hold_s): 21 joints on every frame, the held ones marked `held`."""
     cap = _synth(
         run_hpe, tmp_path, "edge", "--script", "hidden", "--seed", "7000", "--anatomy",
-        "random", "--distance", "0.7", "--fps", "10", "--no-wall",
+        "random", "--distance", "0.7", "--out-fps", "10", "--no-wall",
     )  # fmt: skip
     out = tmp_path / "edge.h5"
     r = run_hpe("track", str(cap), "-o", str(out))
@@ -259,7 +261,7 @@ def test_stretched_fingers_held_together_keep_their_tips_with_the_thumb_folded(t
         tmp_path,
         "ft",
         *("--script", "folded-thumb", "--renderer", "mesh", "--anatomy", "random"),
-        *("--seed", "9000", "--hand", "left", "--distance", "0.9", "--fps", "10", "--no-wall"),
+        *("--seed", "9000", "--hand", "left", "--distance", "0.9", "--out-fps", "10", "--no-wall"),
     )
     (tmp_path / "whole.json").write_text(json.dumps({"model": {"max_path_step_m": 1.0}}))
     kept = {}
