@@ -355,3 +355,33 @@ def test_a_hand_told_against_what_the_thumb_shows_is_warned_of(tmp_path):
     assert r.returncode == 0 and "the profile is for a left hand" in r.stderr, r.stderr
     r = _run(["calibrate", str(calibration), "-o", str(tmp_path / "r.json"), "--hand", "right"])
     assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
+
+
+def test_the_track_summary_counts_the_frames_the_file_holds_a_hand_in(tmp_path):
+    """A profile of a much smaller palm is not this hand: the model never starts and every
+    frame of the file is no_hand, though the pipeline found fingertips in each; the summary
+    line says what the file holds (it said "4 with a hand")."""
+    import h5py
+
+    from hpe_cli.io.pose_sequence import FRAME_STATUS
+    from hpe_cli.model.hand_model import HandShape
+    from hpe_cli.model.profile import Profile
+
+    d = Profile(HandShape.default(), name="small palm").to_dict()
+    d["palm"]["radius_m"] = 0.015
+    (tmp_path / "small.json").write_text(json.dumps(d))
+    out = tmp_path / "p.h5"
+    r = _run(
+        [
+            "track",
+            str(_capture(tmp_path)),
+            "-o",
+            str(out),
+            "--profile",
+            str(tmp_path / "small.json"),
+        ]
+    )
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out) as f:
+        assert (f["frame_status"][:] == FRAME_STATUS["no_hand"]).all()
+    assert f"{N_FRAMES} frames, 0 with a hand" in r.stderr, r.stderr

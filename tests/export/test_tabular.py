@@ -54,6 +54,8 @@ def test_json_validates_and_matches_joints(gt, tmp_path, repo):
     assert doc["camera"]["fx"] > 0 and doc["frame_status_codes"]["no_hand"] == 1
     frames = doc["frames"]
     assert [f["frame"] for f in frames] == list(range(FRAMES))
+    # the time is named as the CSV's column is
+    assert csv_columns("cm")[1] == "time_s" and all("time_s" in f for f in frames)
     assert frames[7]["status"] == "no_hand" and frames[7]["joints"] == [None] * 21
     got = np.array([f["joints"] for i, f in enumerate(frames) if i != 7], dtype=np.float64)
     np.testing.assert_allclose(got / 100, np.delete(joints, 7, axis=0), atol=1.5e-6)
