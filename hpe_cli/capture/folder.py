@@ -48,33 +48,22 @@ def list_depth_files(folder: Path) -> list[Path]:
 
 
 @contextlib.contextmanager
-def quiet_stderr(fds: tuple[int, ...] = (2,)) -> Iterator[None]:
-    """Silence C libraries (libpng, libtiff) that print to fd 2 while decoding a bad file
-    (OpenEXR's bindings print to fd 1 too: give `fds` (1, 2))."""
-    import sys
-
-    sys.stdout.flush()
-    saved: list[tuple[int, int]] = []
+def quiet_stderr() -> Iterator[None]:
+    """Silence C libraries (libpng, libtiff) that print to fd 2 while decoding a bad file."""
     try:
-        for fd in fds:
-            saved.append((fd, os.dup(fd)))
+        fd = os.dup(2)
     except OSError:
-        for _, copy in saved:
-            os.close(copy)
         yield
         return
     try:
         with open(os.devnull, "wb") as null:
-            for fd, _ in saved:
-                os.dup2(null.fileno(), fd)
+            os.dup2(null.fileno(), 2)
             try:
                 yield
             finally:
-                for fd, copy in saved:
-                    os.dup2(copy, fd)
+                os.dup2(fd, 2)
     finally:
-        for _, copy in saved:
-            os.close(copy)
+        os.close(fd)
 
 
 def _cv2():
@@ -147,7 +136,7 @@ def _read_exr(path: Path) -> np.ndarray:
         # the bindings print the decoder's complaints (to Python's stdout, where
         # `hpe info --json` writes)
         quiet = contextlib.redirect_stdout(io.StringIO())
-        with quiet, quiet_stderr((1, 2)), OpenEXR.File(str(path)) as f:
+        with quiet, quiet_stderr(), OpenEXR.File(str(path)) as f:
             channels = f.channels()
             if "Z" in channels:
                 pix = np.asarray(channels["Z"].pixels)

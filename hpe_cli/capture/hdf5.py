@@ -87,9 +87,6 @@ class Hdf5Capture(Capture):
             else:
                 self.times = None
             self.source = attr_str(f.attrs.get("source", ""))
-        except HpeError:
-            self._f.close()
-            raise
         except (KeyError, OSError, RuntimeError, ValueError, TypeError) as e:
             self._f.close()
             what = " ".join(str(e).split())

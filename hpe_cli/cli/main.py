@@ -54,15 +54,6 @@ def setup_logging() -> None:
     log.propagate = False
 
 
-EXIT_CODES = {  # docs/errors.md
-    0: "done",
-    1: "processing failed (the work itself, or a bug: run with --debug for the traceback)",
-    2: "usage error or bad input (the message names the file or option)",
-    130: "interrupted by Ctrl-C (SIGINT); the outputs are kept or left as they were",
-    143: "interrupted by SIGTERM; the outputs are kept or left as they were",
-}
-
-
 def _usage_line(e: click.UsageError) -> str:
     """A click usage error as the tool's one error line: the command, what is wrong, and
     where the help is."""
@@ -74,7 +65,7 @@ def _usage_line(e: click.UsageError) -> str:
 class HpeGroup(click.Group):
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         """Every failure ends in one line on stderr, `hpe: error: …`, and the exit codes of
-        EXIT_CODES; `hpe --debug …` (or HPE_DEBUG=1) shows the traceback of an unexpected
+        docs/errors.md; `hpe --debug …` (or HPE_DEBUG=1) shows the traceback of an unexpected
         error instead."""
         argv = list(sys.argv[1:] if args is None else args)
         debug = "--debug" in argv[: argv.index("--")] if "--" in argv else "--debug" in argv

@@ -106,9 +106,10 @@ def calibrate_capture(
         raise HpeError(f"{cap.path}: --frame {frame} is outside 0…{len(cap) - 1}")
     cals = score_capture(cap, params, model_params, hand or "right", frame, quiet, hints)
     told = hand is not None
-    given = hand
-    if hand is None:
-        sides = [c.thumb_side for c in cals if c.ok]
+    sides = [c.thumb_side for c in cals if c.ok]
+    if told:
+        check_hand(cap.path, hand, sides, f"--hand {hand}", model_params.min_frames_for_hand)
+    else:
         needed = 1 if frame is not None else model_params.min_frames_for_hand
         if 0 < len(sides) < needed:
             log.warning(
@@ -130,9 +131,6 @@ def calibrate_capture(
                 len(sides),
                 "s" * (len(sides) != 1),
             )
-    if told and given is not None:
-        sides = [c.thumb_side for c in cals if c.ok]
-        check_hand(cap.path, hand, sides, f"--hand {hand}", model_params.min_frames_for_hand)
     if average == "always" or (average == "fallback" and not any(c.ok for c in cals)):
         if not any(c.ok for c in cals) and not told:
             hand = _hand_by_depth(cap, cals, params, model_params, hints, name)
@@ -149,16 +147,16 @@ def calibrate_capture(
     return Calibration(profile, used, cals)
 
 
-def check_hand(path, hand: str, sides: list[float], what: str, min_frames: int) -> bool:
+def check_hand(path, hand: str, sides: list[float], what: str, min_frames: int) -> None:
     """Warn when `hand` (what was told: "--hand", "the profile") disagrees with the thumb's
     side seen in frames of the capture at `path` (`sides`: +1 where the thumb lies on a right
     hand's side, palm toward the camera, −1 on a left hand's; only frames whose thumb was
-    recognised by its gap); at least `min_frames` of them must tell. True if it warned."""
+    recognised by its gap); at least `min_frames` of them must tell."""
     if len(sides) < min_frames:
-        return False
+        return
     seen = "left" if float(np.median(sides)) < 0 else "right"
     if seen == hand:
-        return False
+        return
     agree = int(np.sum((np.asarray(sides) < 0) == (seen == "left")))
     log.warning(
         "%s: %s is for a %s hand, but in %d of %d frames the thumb lies where a %s hand's does "
@@ -170,7 +168,6 @@ def check_hand(path, hand: str, sides: list[float], what: str, min_frames: int) 
         len(sides),
         seen,
     )
-    return True
 
 
 def _hand_by_depth(

@@ -92,14 +92,14 @@ def what_is(path: str | Path) -> str:
     if head == b"\x89HDF\r\n\x1a\n":
         import h5py
 
-        try:
-            with h5py.File(p, "r") as f:
-                fmt = f.attrs.get("format", "")
-        except OSError:
-            return "capture"
-        fmt = fmt.decode() if isinstance(fmt, bytes) else str(fmt)
+        from hpe_cli.core.hdf5 import attr_str
         from hpe_cli.io.pose_sequence import FORMAT_NAME
 
+        try:
+            with h5py.File(p, "r") as f:
+                fmt = attr_str(f.attrs.get("format", ""))
+        except OSError:
+            return "capture"  # the capture reader says what is wrong with it
         return "poses" if fmt == FORMAT_NAME else "capture"
     if p.suffix.lower() == ".json":
         return "profile"
@@ -118,15 +118,13 @@ def describe_poses(path: str | Path) -> dict:
         names.get(int(c), str(int(c))): int(n)
         for c, n in zip(*np.unique(seq.status, return_counts=True), strict=True)
     }
-    joints = seq.get("joints")
-    tips = seq.get("fingertips")
+    joints, tips, t = seq.get("joints"), seq.get("fingertips"), seq.get("timestamps")
     model_joints = (
         int(np.isfinite(joints[:, 1:4]).all(axis=(1, 2)).sum()) if joints is not None else 0
     )
-    t = seq.get("timestamps")
-    duration = (
-        float(t[-1] - t[0]) if t is not None and len(t) and np.isfinite(t[[0, -1]]).all() else None
-    )
+    n_tips = int(np.isfinite(tips[:, :, 0]).sum()) if tips is not None else 0
+    timed = t is not None and len(t) > 0 and bool(np.isfinite(t[[0, -1]]).all())
+    duration = float(t[-1] - t[0]) if timed else None
     prof = a.get("profile")
     profile = None
     if isinstance(prof, dict):
@@ -145,11 +143,7 @@ def describe_poses(path: str | Path) -> dict:
         "frames": int(seq.frames),
         "statuses": counts,
         "frames_with_21_joints": model_joints,
-        "fingertips_per_frame": round(
-            float(np.isfinite(tips[:, :, 0]).sum() / max(len(tips), 1)), 3
-        )
-        if tips is not None
-        else 0.0,
+        "fingertips_per_frame": round(n_tips / max(int(seq.frames), 1), 3),
         "model": a.get("model", "unknown"),
         "hand": a.get("hand"),
         "source": a.get("source"),

@@ -24,7 +24,7 @@ from hpe_cli.core.errors import HpeError
 from hpe_cli.core.hdf5 import attr_str, open_for_writing, read_attr_json, write_attrs
 from hpe_cli.core.output import StagedOutput, StagedWriter, os_error
 from hpe_cli.model.alignment import CASES
-from hpe_cli.model.hand_model import TIP_JOINTS
+from hpe_cli.model.hand_model import FINGERS, TIP_JOINTS
 
 FORMAT_NAME = "hpe-pose-sequence"
 FORMAT_VERSION = 1
@@ -100,13 +100,12 @@ def dataset_attrs(name: str) -> dict[str, Any]:
         out = {"description": STATIC.get(name, "")}
     if name == "frame_status":
         out["codes"] = FRAME_STATUS
-    elif name == "alignment_case":
-        out["codes"] = ALIGNMENT_CASE
-        out["order"] = "thumb,index,middle,ring,little"
     elif name == "global_rotation":
         out["quaternion_order"] = "w,x,y,z"
-    elif name in ("fingertips", "fingers_measured", "paths/offsets"):
-        out["order"] = "thumb,index,middle,ring,little"
+    if name == "alignment_case":
+        out["codes"] = ALIGNMENT_CASE
+    if name in ("fingertips", "fingers_measured", "alignment_case", "paths/offsets"):
+        out["order"] = ",".join(FINGERS)
     if out.get("units") == "m" and name not in ("palm_radius", "icp_rmse"):
         out["coordinate_frame"] = "camera: x right, y down, z forward (metres)"
     if out.get("units") == "px":

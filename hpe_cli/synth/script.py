@@ -90,6 +90,10 @@ def _vec3(v: object, what: str, src: str) -> np.ndarray:
     return a
 
 
+MAX_DURATION_S = 3600.0  # an hour of frames is already 108,000 at 30 fps
+MAX_FPS = 1000.0
+
+
 def parse_script(text: str, src: str) -> dict:
     """Validate a script's TOML text; returns {'fps', 'duration', 'keys': [...]}"""
     try:
@@ -142,10 +146,6 @@ def parse_script(text: str, src: str) -> dict:
     if fps > MAX_FPS:
         raise HpeError(f"{src}: fps must be at most {MAX_FPS:g}, got {fps!r}")
     return {"fps": float(fps), "duration": float(duration), "keys": out}
-
-
-MAX_DURATION_S = 3600.0  # an hour of frames is already 108,000 at 30 fps
-MAX_FPS = 1000.0
 
 
 def builtin_scripts() -> list[str]:
