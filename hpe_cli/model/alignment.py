@@ -26,6 +26,7 @@ from hpe_cli.model.hand_model import (
     HandShape,
     _rot_x,
     _rot_z,
+    chain_positions,
     forward_kinematics,
 )
 from hpe_cli.model.params import ModelParams
@@ -71,6 +72,16 @@ def first_angles(base: np.ndarray, direction: np.ndarray) -> tuple[float, float]
     flex = float(np.arctan2(-local[2], np.hypot(local[0], local[1])))
     abd = float(np.arctan2(-local[0], local[1]))
     return flex, abd
+
+
+def first_angles_all(bases: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """`first_angles` of several chains at once: bases (K, 3, 3), directions (K, 3) → (K, 2)
+    flexion and abduction (rad)."""
+    local = np.einsum("kji,kj->ki", bases, directions)
+    local = local / np.linalg.norm(local, axis=1, keepdims=True)
+    flex = np.arctan2(-local[:, 2], np.hypot(local[:, 0], local[:, 1]))
+    abd = np.arctan2(-local[:, 0], local[:, 1])
+    return np.stack([flex, abd], axis=1)
 
 
 def _hinge_angle(frame: np.ndarray, direction: np.ndarray) -> float:
@@ -194,10 +205,7 @@ def depth_cost(
     front of its axis) more than `tolerance_m` in front of the observed depth costs that much
     (up to `miss_m`), one behind it is occluded and costs nothing. The cost is the mean."""
     chains = np.asarray(chains, dtype=np.float64).reshape(-1, 4)
-    angles = np.zeros((len(chains), 20))
-    angles[:, 4 * f : 4 * f + 4] = chains
-    joints, _ = forward_kinematics(shape, angles, rotation, position)
-    c = joints[:, CHAINS[f]]  # (N, 4, 3): root … tip
+    c = chain_positions(shape, f, chains, rotation, position)  # (N, 4, 3): root … tip
     t = (np.arange(points_per_bone) + 1.0) / points_per_bone
     pts = c[:, :-1, None] + t[None, None, :, None] * (c[:, 1:, None] - c[:, :-1, None])
     front = pts[..., 2] - shape.radii[f][None, :, None]  # (N, 3 bones, points_per_bone)

@@ -13,6 +13,7 @@ toward the palm, abduction positive toward the thumb (radial).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -86,12 +87,18 @@ def phalanx_lengths(finger_lengths_m: np.ndarray) -> np.ndarray:
 
 
 def _rot_x(a: np.ndarray) -> np.ndarray:
+    if np.ndim(a) == 0:  # one angle: built directly (the stacked form costs 10× as much)
+        c, s = math.cos(a), math.sin(a)
+        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
     return np.stack([o, z, z, z, c, -s, z, s, c], axis=-1).reshape(a.shape + (3, 3))
 
 
 def _rot_z(a: np.ndarray) -> np.ndarray:
+    if np.ndim(a) == 0:
+        c, s = math.cos(a), math.sin(a)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
     return np.stack([c, -s, z, s, c, z, z, z, o], axis=-1).reshape(a.shape + (3, 3))
@@ -210,19 +217,17 @@ def forward_kinematics(
     a = angles.reshape(batch + (5, 4))
     joints = np.zeros(batch + (21, 3))
     frames = np.broadcast_to(np.eye(3), batch + (21, 3, 3)).copy()
-    for f in range(5):
-        c = CHAINS[f]
-        base = np.broadcast_to(shape.base_frames[f], batch + (3, 3))
-        joints[..., c[0], :] = shape.roots[f]
-        # first joint: two DoF (flexion about x, abduction about z), then two hinges about x
-        r = base @ _rot_z(a[..., f, 1]) @ _rot_x(-a[..., f, 0])
-        p = joints[..., c[0], :]
-        for k, hinge in enumerate((None, a[..., f, 2], a[..., f, 3])):
-            if hinge is not None:
-                r = r @ _rot_x(-hinge)
-            p = p + r[..., :, 1] * shape.bones[f, k]
-            joints[..., c[k + 1], :] = p
-            frames[..., c[k + 1], :, :] = r
+    # all five chains at once: the first joint has two DoF (flexion about x, abduction
+    # about z), then two hinges about x
+    joints[..., CHAINS[:, 0], :] = shape.roots
+    r = shape.base_frames @ _rot_z(a[..., 1]) @ _rot_x(-a[..., 0])  # (..., 5, 3, 3)
+    p = np.broadcast_to(shape.roots, batch + (5, 3))
+    for k in range(3):
+        if k:
+            r = r @ _rot_x(-a[..., k + 1])
+        p = p + r[..., :, 1] * shape.bones[:, k, None]
+        joints[..., CHAINS[:, k + 1], :] = p
+        frames[..., CHAINS[:, k + 1], :, :] = r
     m = shape.mirror
     if shape.side == "left":
         joints = joints @ m
@@ -234,6 +239,36 @@ def forward_kinematics(
     if position is not None:
         joints = joints + np.asarray(position, dtype=np.float64)[..., None, :]
     return joints, frames
+
+
+def chain_positions(
+    shape: HandShape,
+    f: int,
+    chains: np.ndarray,
+    rotation: np.ndarray | None = None,
+    position: np.ndarray | None = None,
+) -> np.ndarray:
+    """Root … tip positions (..., 4, 3) m of chain f (0 thumb … 4 little) alone, for chain
+    angles (..., 4) rad: what `forward_kinematics` gives for that chain (camera coordinates
+    with rotation and position, else the hand frame), without computing the other four."""
+    a = np.asarray(chains, dtype=np.float64)
+    batch = a.shape[:-1]
+    out = np.empty(batch + (4, 3))
+    out[..., 0, :] = shape.roots[f]
+    r = shape.base_frames[f] @ _rot_z(a[..., 1]) @ _rot_x(-a[..., 0])
+    p = np.broadcast_to(shape.roots[f], batch + (3,))
+    for k in range(3):
+        if k:
+            r = r @ _rot_x(-a[..., k + 1])
+        p = p + r[..., :, 1] * shape.bones[f, k]
+        out[..., k + 1, :] = p
+    if shape.side == "left":
+        out = out @ shape.mirror
+    if rotation is not None:
+        out = out @ np.swapaxes(np.asarray(rotation, dtype=np.float64), -1, -2)
+    if position is not None:
+        out = out + np.asarray(position, dtype=np.float64)[..., None, :]
+    return out
 
 
 def palm_center(shape: HandShape, rotation: np.ndarray, position: np.ndarray) -> np.ndarray:

@@ -620,7 +620,7 @@ class ModelTracker:
         Returns the per-finger paths (hand frame) and tips (camera)."""
         from scipy.optimize import linear_sum_assignment
 
-        from hpe_cli.model.alignment import first_angles
+        from hpe_cli.model.alignment import first_angles_all
 
         p = self.params
         tips, paths = self._candidates(res, rot, pos)
@@ -635,29 +635,35 @@ class ModelTracker:
         cost = np.full((len(paths), 5), np.inf)
         side = np.zeros((len(paths), 5))
         wide = np.zeros((len(paths), 5))
+        roots, bases = self.shape.roots, self.shape.base_frames
+        lim = ANGLE_LIMITS.reshape(5, 4, 2)[:, :2]  # first joints' (flexion, abduction) ranges
+        prev_abd = self.angles[1::4]
         for c, q in enumerate(paths):
             arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
             q, arc = _extended(
                 q, arc, float(length.max()), p.path_extension_step_m, p.max_path_step_m
             )
-            for f in range(5):
-                rel = q[0] - self.shape.roots[f]
-                dist = float(np.linalg.norm(rel))
-                if dist > reach[f] or dist < max(closest[f], 1e-6):
-                    continue
-                fa = np.array(first_angles(self.shape.base_frames[f], rel))
-                lim = ANGLE_LIMITS[4 * f : 4 * f + 2]
-                out = np.linalg.norm(fa - np.clip(fa, lim[:, 0], lim[:, 1]))
-                prev = self.angles[4 * f + 1]
-                # a finger's path runs past its own root: how far it passes from this one,
-                # within one chain length of the tip, as an angle seen from the tip (depth
-                # below the palm's plane counts beyond the joints' uncertain depth only)
-                near = q[arc <= length[f]] - self.shape.roots[f]
-                dz = np.maximum(np.abs(near[:, 2]) - p.joint_depth_offset_m, 0.0)
-                miss = float(np.sqrt((near[:, :2] ** 2).sum(axis=1) + dz**2).min())
-                cost[c, f] = out + p.identity_continuity * abs(fa[1] - prev)
-                side[c, f] = p.identity_root_weight * miss / length[f]
-                wide[c, f] = p.identity_root_weight * max(miss - p.finger_width_m, 0) / length[f]
+            rel = q[0] - roots  # (5, 3): every chain's root → the candidate
+            dist = np.linalg.norm(rel, axis=1)
+            ok = (dist <= reach) & (dist >= np.maximum(closest, 1e-6))
+            if not ok.any():
+                continue
+            fa = first_angles_all(bases, rel)  # (5, 2)
+            out = np.linalg.norm(fa - np.clip(fa, lim[..., 0], lim[..., 1]), axis=1)
+            # a finger's path runs past its own root: how far it passes from this one,
+            # within one chain length of the tip, as an angle seen from the tip (depth
+            # below the palm's plane counts beyond the joints' uncertain depth only)
+            near = q[:, None, :] - roots[None]  # (M, 5, 3)
+            dz = np.maximum(np.abs(near[..., 2]) - p.joint_depth_offset_m, 0.0)
+            gap = np.sqrt((near[..., :2] ** 2).sum(axis=2) + dz**2)
+            miss = np.where(arc[:, None] <= length[None], gap, np.inf).min(axis=0)
+            cost[c] = np.where(
+                ok, out + p.identity_continuity * np.abs(fa[:, 1] - prev_abd), cost[c]
+            )
+            side[c] = np.where(ok, p.identity_root_weight * miss / length, 0.0)
+            wide[c] = np.where(
+                ok, p.identity_root_weight * np.maximum(miss - p.finger_width_m, 0) / length, 0.0
+            )
         big = 1e6
         # the root's side decides between fingers; a path that passes more than a finger's
         # width from the root is not that finger's at all. A pair that fits worse than
