@@ -44,24 +44,37 @@ def _nearest_pixel(pix: np.ndarray, target: np.ndarray) -> int:
     return int(np.argmin(np.sum((pix - target) ** 2, axis=1)))
 
 
-def find_fingertips(
-    pre: Preprocessed, seg: Segmentation, camera: Camera, params: Params
-) -> Fingertips:
-    """Geodesic maxima from the palm centre in each finger cluster, with centred paths."""
+@dataclass
+class GeodesicGraph:
+    """Geodesic distances over the hand's surface graph (§2.3) from `source` (the palm
+    centre's node, else the carpus's): `geo` (N,) m (inf: unreachable), `pred` (N,) each
+    node's predecessor on its shortest path, `bridged` the finger clusters joined to the
+    source's component by a bridge (a finger cut off by a depth jump)."""
+
+    geo: np.ndarray
+    pred: np.ndarray
+    source: int
+    bridged: set[int]
+
+
+def geodesic_graph(pre: Preprocessed, seg: Segmentation, params: Params) -> GeodesicGraph:
+    """The graph (§2.3): each hand point joined to its `knn` nearest by edges shorter than
+    `edge_max_m` (τ); every finger cluster outside the carpus's component K_c bridged to it
+    by its shortest edge; Dijkstra's distances from the palm centre (the carpus when the
+    palm centre is not in K_c)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components, dijkstra
     from scipy.spatial import cKDTree
 
     pts, n = seg.points, len(seg.points)
-    if seg.n_clusters == 0:
-        return Fingertips.empty()
     k = min(params.knn + 1, n)
     dist, ind = seg.tree.query(pts, k=k)
     dist, ind = dist[:, 1:], ind[:, 1:]
     keep = np.isfinite(dist) & (dist < params.edge_max_m)
     rows = np.repeat(np.arange(n), k - 1)[keep.ravel()]
     cols, w = ind.ravel()[keep.ravel()], dist.ravel()[keep.ravel()]
-    _, comp = connected_components(coo_matrix((w, (rows, cols)), shape=(n, n)), directed=False)
+    graph = coo_matrix((w, (rows, cols)), shape=(n, n)).tocsr()
+    _, comp = connected_components(graph, directed=False)
     carpus_node = _nearest_pixel(seg.pixels, pre.carpus_px)
     palm_node = _nearest_pixel(seg.pixels, pre.palm_px)
     kc = comp[carpus_node]
@@ -78,38 +91,75 @@ def find_fingertips(
         br_r.append(in_kc[best])
         br_c.append(members[jj[best]])
         br_w.append(max(float(dd[best]), 1e-6))
-    rows = np.concatenate([rows, br_r]).astype(np.int64)
-    cols = np.concatenate([cols, br_c]).astype(np.int64)
-    w = np.concatenate([w, br_w])
-    graph = coo_matrix((w, (rows, cols)), shape=(n, n)).tocsr()
+    if br_r:
+        rows = np.concatenate([rows, br_r]).astype(np.int64)
+        cols = np.concatenate([cols, br_c]).astype(np.int64)
+        w = np.concatenate([w, br_w])
+        graph = coo_matrix((w, (rows, cols)), shape=(n, n)).tocsr()
     geo, pred = dijkstra(graph, directed=False, indices=source, return_predecessors=True)
-    # geodesic maximum of each cluster
-    lab = seg.cluster
-    ok = (lab >= 0) & np.isfinite(geo)
+    return GeodesicGraph(geo, pred, int(source), {int(seg.cluster[c]) for c in br_c})
+
+
+def geodesic_maxima(
+    pts: np.ndarray, cluster: np.ndarray, graph: GeodesicGraph, params: Params
+) -> tuple[np.ndarray, np.ndarray]:
+    """The maxima (§2.3): each finger cluster's point farthest from the source along the
+    surface, or, for a finger pointing at the camera, its front (`_head_on_tips`). Returns
+    the nodes (K,) and, per node, the front node that replaced its maximum (−1: none)."""
+    geo = graph.geo
+    ok = (cluster >= 0) & np.isfinite(geo)
     if not ok.any():
-        return Fingertips.empty()
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     g = np.where(ok, geo, -np.inf)
-    order = np.lexsort((g, lab))  # by cluster, then distance: the last of each run is its max
-    lab_sorted = lab[order]
+    order = np.lexsort((g, cluster))  # by cluster, then distance: the last of a run is its max
+    lab_sorted = cluster[order]
     last = np.nonzero(np.diff(np.append(lab_sorted, lab_sorted[-1] + 1)))[0]
     tip_nodes = order[last]
-    tip_nodes = tip_nodes[(lab[tip_nodes] >= 0) & np.isfinite(geo[tip_nodes])]
-    head_on = _head_on_tips(pts, lab, geo, tip_nodes, {int(lab[c]) for c in br_c}, params)
-    tip_nodes = np.where(head_on >= 0, head_on, tip_nodes)
+    tip_nodes = tip_nodes[(cluster[tip_nodes] >= 0) & np.isfinite(geo[tip_nodes])]
+    head_on = _head_on_tips(pts, cluster, geo, tip_nodes, graph.bridged, params)
+    return np.where(head_on >= 0, head_on, tip_nodes), head_on
+
+
+@dataclass
+class Candidates:
+    """Fingertip candidates: `nodes` and their node `paths` to the source; `parts` the
+    points of a split cluster that went to a candidate found by the split (candidate index →
+    nodes); `axes` the centred paths computed on the way (candidate index → (M, 3) m)."""
+
+    nodes: list[int]
+    paths: list[np.ndarray]
+    parts: dict[int, np.ndarray]
+    axes: dict[int, np.ndarray]
+
+
+def split_touching(
+    pts: np.ndarray,
+    cluster: np.ndarray,
+    graph: GeodesicGraph,
+    tip_nodes: np.ndarray,
+    palm: np.ndarray,
+    min_far_m: float,
+    params: Params,
+) -> Candidates:
+    """The split (§2.3): fingers that touch (at their bases, widened by the sensor) form one
+    cluster with a second geodesic maximum away from the first one's finger. Each candidate
+    at least `min_far_m` from the `palm` point (m) has its cluster's points farther than
+    `finger_separation_m` from its centred path looked at: a part wide enough for a finger,
+    whose farthest point lies out of the palm and whose path runs `min_finger_length_m` on
+    its own, is a second finger; at most `max_cluster_splits` rounds."""
+    from scipy.spatial import cKDTree
+
+    geo, pred, source = graph.geo, graph.pred, graph.source
+    ok = (cluster >= 0) & np.isfinite(geo)
     paths_idx = _walk(pred, tip_nodes, source)
-    # fingers that touch (at their bases, widened by the sensor) form one cluster with a
-    # second geodesic maximum away from the first one's finger: look for it, at most
-    # `max_cluster_splits` times
-    c, r = pre.palm_surface, pre.palm_radius_m
-    min_far = max(params.min_tip_palm_distance_m, params.min_tip_palm_ratio * r)
     nodes, paths_idx = list(tip_nodes), list(paths_idx)
-    parts: dict[int, np.ndarray] = {}  # candidate → its part of a split cluster
-    axes: dict[int, np.ndarray] = {}  # first-round candidate → its centred path
-    far0 = np.linalg.norm(pts[tip_nodes] - c, axis=1)
+    parts: dict[int, np.ndarray] = {}
+    axes: dict[int, np.ndarray] = {}
+    far0 = np.linalg.norm(pts[tip_nodes] - palm, axis=1)
     work = [
-        (i, paths_idx[i], np.nonzero((lab == lab[t]) & ok)[0])
+        (i, paths_idx[i], np.nonzero((cluster == cluster[t]) & ok)[0])
         for i, t in enumerate(tip_nodes)
-        if far0[i] >= min_far
+        if far0[i] >= min_far_m
     ]
     for _ in range(params.max_cluster_splits):
         nxt = []
@@ -130,50 +180,78 @@ def find_fingertips(
             if width - params.finger_separation_m < params.finger_radius_m:
                 continue
             t2 = int(rest[np.argmax(geo[rest])])
-            if np.linalg.norm(pts[t2] - c) < min_far:
+            if np.linalg.norm(pts[t2] - palm) < min_far_m:
                 continue
             p2 = _walk(pred, np.array([t2]), source)[0]
-            if _branch_length(pts, p2, axis, seg.cluster, params) < params.min_finger_length_m:
+            if _branch_length(pts, p2, axis, cluster, params) < params.min_finger_length_m:
                 continue
             parts[len(nodes)] = rest
             nxt.append((len(nodes), p2, rest))
             nodes.append(t2)
             paths_idx.append(p2)
         work = nxt
-    tip_nodes = np.array(nodes, dtype=np.int64)
-    # rejection (§2.3): a fingertip lies well away from the palm centre (knuckles do not)
-    far = np.linalg.norm(pts[tip_nodes] - c, axis=1)
-    good = np.nonzero(far >= min_far)[0]
-    if len(good) == 0:
-        return Fingertips.empty()
-    tip_nodes = tip_nodes[good]
-    paths_idx = [paths_idx[i] for i in good]
-    ids = good
-    # one finger, one tip: the curled tip of a finger pointing at the camera is often a patch
-    # of its own in front of the rest of the finger (a depth jump), and the finger's PIP
-    # knuckle behind it a geodesic maximum of its own. A candidate that lies on the path of
-    # a nearer one, within the middle and distal phalanges' length of it, is that finger's
-    # knuckle.
-    order = np.argsort(-geo[tip_nodes])
+    return Candidates(nodes, paths_idx, parts, axes)
+
+
+def reject_candidates(
+    pts: np.ndarray,
+    geo: np.ndarray,
+    cand: Candidates,
+    palm: np.ndarray,
+    min_far_m: float,
+    params: Params,
+) -> np.ndarray:
+    """The rejection (§2.3): the indices into `cand` of the fingertips kept, farthest
+    (geodesic) first, at most `max_tips`. A fingertip lies at least `min_far_m` from the
+    `palm` point (knuckles do not); and one finger has one tip: the curled tip of a finger
+    pointing at the camera is often a patch of its own in front of the rest of the finger (a
+    depth jump), and the finger's PIP knuckle behind it a geodesic maximum of its own, so a
+    candidate that lies on the path of a nearer one, within the middle and distal phalanges'
+    length of it, is that finger's knuckle (`_on_tip_patch`)."""
+    nodes = np.array(cand.nodes, dtype=np.int64)
+    if not len(nodes):
+        return np.zeros(0, dtype=np.int64)
+    good = np.nonzero(np.linalg.norm(pts[nodes] - palm, axis=1) >= min_far_m)[0]
     taken: list[int] = []
-    for a in order:
-        if not any(_on_tip_patch(pts, tip_nodes[a], paths_idx[b], params) for b in taken):
+    for a in good[np.argsort(-geo[nodes[good]])]:
+        if not any(_on_tip_patch(pts, nodes[a], cand.paths[b], params) for b in taken):
             taken.append(int(a))
-    taken = taken[: params.max_tips]
-    if not taken:
+    return np.array(taken[: params.max_tips], dtype=np.int64)
+
+
+def find_fingertips(
+    pre: Preprocessed, seg: Segmentation, camera: Camera, params: Params
+) -> Fingertips:
+    """Geodesic maxima from the palm centre in each finger cluster, with centred paths:
+    the graph, the maxima, the split of touching fingers, the rejection of knuckles (§2.3),
+    then each kept tip's joint (`_tip_joint`) and its path moved onto the finger's axis."""
+    pts = seg.points
+    if seg.n_clusters == 0:
         return Fingertips.empty()
-    tip_nodes = tip_nodes[taken]
-    paths_idx = [paths_idx[a] for a in taken]
+    graph = geodesic_graph(pre, seg, params)
+    geo = graph.geo
+    tip_nodes, head_on = geodesic_maxima(pts, seg.cluster, graph, params)
+    if not len(tip_nodes):
+        return Fingertips.empty()
+    c, r = pre.palm_surface, pre.palm_radius_m
+    min_far = max(params.min_tip_palm_distance_m, params.min_tip_palm_ratio * r)
+    cand = split_touching(pts, seg.cluster, graph, tip_nodes, c, min_far, params)
+    ids = reject_candidates(pts, geo, cand, c, min_far, params)
+    if not len(ids):
+        return Fingertips.empty()
+    nodes, parts, axes = cand.nodes, cand.parts, cand.axes
+    tip_nodes = np.array(nodes, dtype=np.int64)[ids]
+    paths_idx = [cand.paths[a] for a in ids]
     lab = seg.cluster
-    if any(int(i) in parts for i in ids[taken]):
+    if any(int(i) in parts for i in ids):
         lab = lab.copy()
         n_lab = seg.n_clusters
-        for i in sorted(int(i) for i in ids[taken] if int(i) in parts):
+        for i in sorted(int(i) for i in ids if int(i) in parts):
             lab[parts[i]] = n_lab  # the second finger's part of the cluster
             n_lab += 1
-    split_clusters = {int(seg.cluster[nodes[i]]) for i in ids[taken] if int(i) in parts}
+    split_clusters = {int(seg.cluster[nodes[i]]) for i in ids if int(i) in parts}
     paths, tips, radii = [], [], []
-    for i, t, path in zip(ids[taken], tip_nodes, paths_idx, strict=True):
+    for i, t, path in zip(ids, tip_nodes, paths_idx, strict=True):
         if int(i) in axes and int(seg.cluster[t]) not in split_clusters:
             cpath = axes[int(i)]  # centred already, on the same cluster
         else:
@@ -379,24 +457,30 @@ def _extremity(
     h, w = pre.mask.shape
     cu, cv = int(tip_px[0]) - pre.roi[0], int(tip_px[1]) - pre.roi[1]
     z = float(pre.depth[cv, cu])
-    d_img = camera.project(start) - camera.project(back)
-    if np.linalg.norm(d_img) < params.min_finger_image_px:
+    ends = camera.project(np.stack([start, back]))
+    d_img = ends[0] - ends[1]
+    n_img = float(np.hypot(d_img[0], d_img[1]))
+    if n_img < params.min_finger_image_px:
         return np.array([cu, cv], dtype=np.float64), z, None
-    d_img /= np.linalg.norm(d_img)
+    d_img /= n_img
     near_m = params.extremity_search_ratio * params.point_spacing_m
     r = int(np.ceil(near_m * camera.fx / max(z, 1e-3)))
-    vs = slice(max(cv - r, 0), min(cv + r + 1, h))
-    us = slice(max(cu - r, 0), min(cu + r + 1, w))
-    dm = pre.depth[vs, us]
-    vv, uu = np.mgrid[vs, us]
-    win = camera.unproject(uu + pre.roi[0], vv + pre.roi[1], dm)
-    ext0 = camera.unproject(tip_px[0], tip_px[1], z)
-    ok = pre.mask[vs, us] & (dm > 0) & (np.linalg.norm(win - ext0, axis=-1) < near_m)
+    v_lo, u_lo = max(cv - r, 0), max(cu - r, 0)
+    dm = pre.depth[v_lo : min(cv + r + 1, h), u_lo : min(cu + r + 1, w)]
+    vv = np.arange(v_lo, v_lo + dm.shape[0])[:, None]
+    uu = np.arange(u_lo, u_lo + dm.shape[1])[None, :]
+    # the window's points against the subsampled extremity (tip_px, z), camera metres
+    ex = (uu + pre.roi[0] - camera.cx) * dm / camera.fx - (tip_px[0] - camera.cx) * z / camera.fx
+    ey = (vv + pre.roi[1] - camera.cy) * dm / camera.fy - (tip_px[1] - camera.cy) * z / camera.fy
+    ez = dm - z
+    ok = pre.mask[v_lo : v_lo + dm.shape[0], u_lo : u_lo + dm.shape[1]] & (dm > 0)
+    ok &= ex * ex + ey * ey + ez * ez < near_m * near_m
     if not ok.any():
         return np.array([cu, cv], dtype=np.float64), z, d_img
     along = np.where(ok, (uu - cu) * d_img[0] + (vv - cv) * d_img[1], -np.inf)
-    k = np.unravel_index(int(np.argmax(along)), along.shape)
-    return np.array([uu[k], vv[k]], dtype=np.float64) + 0.5 * d_img, float(dm[k]), d_img
+    kv, ku = np.unravel_index(int(np.argmax(along)), along.shape)
+    ext = np.array([u_lo + ku, v_lo + kv], dtype=np.float64) + 0.5 * d_img
+    return ext, float(dm[kv, ku]), d_img
 
 
 def _half_width_px(mask: np.ndarray, c: np.ndarray, n: np.ndarray, max_px: float) -> float:

@@ -27,6 +27,7 @@ class Params:
     surface_step_m: float = 0.03  # largest depth step between neighbours on one surface
     min_arm_width_m: float = 0.03  # a cut blob this wide is the arm (a finger is narrower)
     max_finger_width_m: float = 0.025  # an opening this wide removes the fingers
+    coarse_grid_m: float = 0.003  # the finger-removing opening runs on a grid of this pitch
     # a blob without an arm cut: its hand end has clearly more thin (finger) pixels than its
     # other end, counted near each end on the search grid
     hand_end_region_ratio: float = 0.5  # thin pixels counted within this × hand_reach_m of an end

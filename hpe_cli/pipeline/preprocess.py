@@ -55,6 +55,27 @@ def _disc(radius_px: float) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
 
 
+def coarse_open(mask: np.ndarray, radius_px: float, cell_px: float) -> np.ndarray:
+    """Morphological opening of binary `mask` (uint8 0/1) by a disc of `radius_px`, run on a
+    grid of `cell_px` pixels (an integer decimation, by majority) and brought back to full
+    resolution within the mask: the shape of the hand's thick part, not its pixel outline, at a
+    cost that does not grow with the hand's size in pixels."""
+    import cv2
+
+    f = max(1, int(cell_px))
+    if f == 1:
+        return cv2.morphologyEx(mask, cv2.MORPH_OPEN, _disc(radius_px))
+    h, w = mask.shape
+    hs, ws = -(-h // f), -(-w // f)
+    pad = np.zeros((hs * f, ws * f), np.uint8)
+    pad[:h, :w] = mask * np.uint8(255)
+    # an integer factor: INTER_AREA is the mean of each f × f block, INTER_NEAREST repeats
+    small = (cv2.resize(pad, (ws, hs), interpolation=cv2.INTER_AREA) >= 128).astype(np.uint8)
+    opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, _disc(radius_px / f))
+    full = cv2.resize(opened, (ws * f, hs * f), interpolation=cv2.INTER_NEAREST)
+    return full[:h, :w] & mask
+
+
 def _push(camera: Camera, u: float, v: float, z: float, offset_m: float) -> np.ndarray:
     """Unproject a surface pixel and move it `offset_m` farther along its viewing ray."""
     return push_along_rays(camera.unproject(u, v, z), offset_m)
@@ -98,7 +119,7 @@ def _restrict_to_palm_end(
 ) -> None:
     """Zero the distance transform beyond `palm_reach_m` of the free end of the hand's thick
     part, what an opening `max_finger_width_m` wide leaves of the silhouette `m8`
-    (`px_per_m` pixels per metre at the hand).
+    (`px_per_m` pixels per metre at the hand; the opening on a grid of `coarse_grid_m`).
 
     Extended fingers are thinner than that opening and vanish: the thick part ends at the
     finger webs of an open hand, at the curled fingers of a fist or a claw. The palm centre
@@ -107,9 +128,9 @@ def _restrict_to_palm_end(
     the curled fingers leave), lies farther. Left alone when the restriction would leave no
     palm circle of `min_palm_radius_m` (a hand seen edge-on, all of it thin).
     """
-    import cv2
 
-    thick = cv2.morphologyEx(m8, cv2.MORPH_OPEN, _disc(0.5 * params.max_finger_width_m * px_per_m))
+    radius_px = 0.5 * params.max_finger_width_m * px_per_m
+    thick = coarse_open(m8, radius_px, params.coarse_grid_m * px_per_m)
     if not thick.any():
         return
     near = dt.copy()
@@ -220,6 +241,119 @@ def _cut_by_roi(res: Preprocessed, shape: tuple[int, int]) -> bool:
     )
 
 
+def hand_mask(d: np.ndarray, z_ref: float, px_per_m: float, params: Params) -> np.ndarray | None:
+    """The depth threshold (§2.1): the ROI's pixels (depth `d`, m) from `hand_front_margin_m`
+    in front of the hand's nearest depth `z_ref` to `hand_depth_band_m` behind it, their
+    largest connected part, and the parts of at least a finger's size within a projector
+    shadow's width (`max_shadow_gap_m`, `px_per_m` pixels per metre) of it; None if no pixel
+    is in the band."""
+    import cv2
+
+    mask = (
+        (d > z_ref - params.hand_front_margin_m) & (d < z_ref + params.hand_depth_band_m) & (d > 0)
+    )
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), 8)
+    if n <= 1:
+        return None
+    area = stats[:, cv2.CC_STAT_AREA]
+    big = 1 + int(np.argmax(area[1:]))
+    main = labels == big
+    gap_px = params.max_shadow_gap_m * px_per_m
+    others = area >= gap_px**2  # a finger's part, not a speck
+    others[[0, big]] = False
+    if others.any():
+        # a finger in front of another casts the projector's shadow across it: the part
+        # beyond the shadow is a component of its own, a shadow's width away
+        away = cv2.distanceTransform((~main).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5)
+        near = away <= max(1, int(round(gap_px)))
+        keep = np.zeros(n, dtype=bool)
+        keep[labels[near & mask]] = True
+        keep &= others
+        keep[big] = True
+        main = keep[labels]
+    return main
+
+
+def palm_circle(
+    m8: np.ndarray, px_per_m: float, arm: np.ndarray | None, params: Params
+) -> tuple[int, int, float]:
+    """The palm centre (§2.1): the maximum of the distance transform of the closed hand
+    silhouette `m8` (uint8), looked for within `hand_reach_m` of the arm's free end and
+    `palm_reach_m` of the hand's thick part's (`arm`: ROI pixel where the arm leaves, or
+    None). Returns (u, v) ROI pixel and the inscribed radius (px)."""
+    import cv2
+
+    dt = cv2.distanceTransform(m8, cv2.DIST_L2, cv2.DIST_MASK_5)
+    # a mask without any background has no finite distance (OpenCV gives about 1e38)
+    np.minimum(dt, float(max(dt.shape)), out=dt)
+    _restrict_to_free_end(dt, m8, params.hand_reach_m * px_per_m, arm, params.free_end_step_px)
+    _restrict_to_palm_end(dt, m8, px_per_m, arm, params)
+    k = int(np.argmax(dt))
+    pv, pu = divmod(k, dt.shape[1])
+    return pu, pv, float(dt[pv, pu])
+
+
+def forearm_direction(
+    d: np.ndarray,
+    mask: np.ndarray,
+    m8: np.ndarray,
+    centre: tuple[int, int],
+    r_px: float,
+    z_ref: float,
+    arm: np.ndarray | None,
+    params: Params,
+    prev_dir: np.ndarray | None,
+) -> np.ndarray:
+    """The forearm's direction (§2.1): the first principal axis of the silhouette `m8`
+    (unit, ROI pixels), pointing from the palm circle (`centre`, `r_px`) toward the forearm:
+    toward `arm` (where the arm leaves the blob) when that lies beyond the circle, else by
+    `_forearm_sign`'s evidence."""
+    import cv2
+
+    pu, pv = centre
+    mo = cv2.moments(m8, binaryImage=True)
+    cov = np.array([[mo["mu20"], mo["mu11"]], [mo["mu11"], mo["mu02"]]]) / max(mo["m00"], 1.0)
+    e1 = np.linalg.eigh(cov)[1][:, 1]
+    if arm is not None:
+        along = (arm[0] - pu) * e1[0] + (arm[1] - pv) * e1[1]
+        if abs(along) > r_px:
+            return e1 if along > 0 else -e1
+    return _forearm_sign(d, mask, m8, e1, centre, r_px, z_ref, params, prev_dir) * e1
+
+
+def forearm_cut(
+    mask: np.ndarray, centre: tuple[int, int], r_px: float, forearm: np.ndarray
+) -> np.ndarray:
+    """The PCA forearm cut (§2.1): the hand `mask` without what lies beyond the palm circle's
+    tangent on the forearm's side (`forearm` unit ROI pixel direction)."""
+    h, w = mask.shape
+    vv, uu = np.ogrid[:h, :w]
+    return mask & ((uu - centre[0]) * forearm[0] + (vv - centre[1]) * forearm[1] <= r_px)
+
+
+def carpus_pixel(
+    d: np.ndarray,
+    mask: np.ndarray,
+    centre: tuple[int, int],
+    r_px: float,
+    forearm: np.ndarray,
+    window_px: int,
+    default_m: float,
+) -> tuple[np.ndarray, float]:
+    """The carpus (§2.1): where the forearm cut meets the hand's axis, the palm circle's edge
+    on the forearm's side (ROI pixel (u, v)), and its depth, the median within `window_px`
+    of it (m; `default_m` where the mask has none)."""
+    s = np.array(centre, dtype=np.float64) + forearm * r_px
+    su, sv = int(round(s[0])), int(round(s[1]))
+    win = d[
+        max(sv - window_px, 0) : sv + window_px + 1, max(su - window_px, 0) : su + window_px + 1
+    ]
+    wm = mask[
+        max(sv - window_px, 0) : sv + window_px + 1, max(su - window_px, 0) : su + window_px + 1
+    ]
+    return s, float(np.median(win[wm])) if wm.any() else default_m
+
+
 def _preprocess(
     depth_m: np.ndarray,
     camera: Camera,
@@ -237,41 +371,15 @@ def _preprocess(
         return None
     d = depth_m[v0:v1, u0:u1]
     z_ref = loc.z_near
-    mask = (
-        (d > z_ref - params.hand_front_margin_m) & (d < z_ref + params.hand_depth_band_m) & (d > 0)
-    )
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), 8)
-    if n <= 1:
-        return None
     px_per_m = camera.fx / loc.z
-    area = stats[:, cv2.CC_STAT_AREA]
-    big = 1 + int(np.argmax(area[1:]))
-    main = labels == big
-    gap_px = params.max_shadow_gap_m * px_per_m
-    others = area >= gap_px**2  # a finger's part, not a speck
-    others[[0, big]] = False
-    if others.any():
-        # a finger in front of another casts the projector's shadow across it: the part
-        # beyond the shadow is a component of its own, a shadow's width away
-        near = cv2.dilate(main.astype(np.uint8), _disc(gap_px)).astype(bool)
-        keep = np.zeros(n, dtype=bool)
-        keep[labels[near & mask]] = True
-        keep &= others
-        keep[big] = True
-        main = keep[labels]
-    mask = main
+    mask = hand_mask(d, z_ref, px_per_m, params)
+    if mask is None:
+        return None
     m8 = cv2.morphologyEx(
         mask.astype(np.uint8), cv2.MORPH_CLOSE, _disc(params.closing_radius_m * px_per_m)
     )
-    dt = cv2.distanceTransform(m8, cv2.DIST_L2, cv2.DIST_MASK_5)
-    # a mask without any background has no finite distance (OpenCV gives about 1e38)
-    np.minimum(dt, float(max(dt.shape)), out=dt)
     arm = None if loc.arm_px is None else loc.arm_px - np.array([u0, v0])
-    _restrict_to_free_end(dt, m8, params.hand_reach_m * px_per_m, arm, params.free_end_step_px)
-    _restrict_to_palm_end(dt, m8, px_per_m, arm, params)
-    k = int(np.argmax(dt))
-    pv, pu = divmod(k, dt.shape[1])
-    r_px = float(dt[pv, pu])
+    pu, pv, r_px = palm_circle(m8, px_per_m, arm, params)
     if r_px < params.min_palm_radius_px:
         return None
     # palm depth: median valid depth within palm_depth_disc_ratio × the palm radius of the centre
@@ -282,27 +390,9 @@ def _preprocess(
     palm_px = np.array([pu + u0, pv + v0], dtype=np.float64)
     palm_surface = camera.unproject(palm_px[0], palm_px[1], z_palm)
     palm_center = _push(camera, palm_px[0], palm_px[1], z_palm, params.palm_depth_offset_m)
-    # PCA of the binary image: the first axis, oriented toward the forearm
-    mo = cv2.moments(m8, binaryImage=True)
-    cov = np.array([[mo["mu20"], mo["mu11"]], [mo["mu11"], mo["mu02"]]]) / max(mo["m00"], 1.0)
-    evals, evecs = np.linalg.eigh(cov)
-    e1 = evecs[:, 1]
-    sign = None
-    if arm is not None:
-        along = (arm[0] - pu) * e1[0] + (arm[1] - pv) * e1[1]
-        if abs(along) > r_px:
-            sign = 1.0 if along > 0 else -1.0
-    if sign is None:
-        sign = _forearm_sign(d, mask, m8, e1, (pu, pv), r_px, z_ref, params, prev_forearm_dir)
-    ef = sign * e1
-    # tangent cut behind the palm circle
-    hand = mask & ((uu - pu) * ef[0] + (vv - pv) * ef[1] <= r_px)
-    s = np.array([pu, pv]) + ef * r_px
-    su, sv = int(round(s[0])), int(round(s[1]))
-    cw = params.carpus_window_px
-    win = d[max(sv - cw, 0) : sv + cw + 1, max(su - cw, 0) : su + cw + 1]
-    wm = mask[max(sv - cw, 0) : sv + cw + 1, max(su - cw, 0) : su + cw + 1]
-    z_carp = float(np.median(win[wm])) if wm.any() else z_palm
+    ef = forearm_direction(d, mask, m8, (pu, pv), r_px, z_ref, arm, params, prev_forearm_dir)
+    hand = forearm_cut(mask, (pu, pv), r_px, ef)
+    s, z_carp = carpus_pixel(d, mask, (pu, pv), r_px, ef, params.carpus_window_px, z_palm)
     carpus_px = s + np.array([u0, v0])
     carpus = _push(camera, carpus_px[0], carpus_px[1], z_carp, params.palm_depth_offset_m)
     return Preprocessed(

@@ -42,6 +42,14 @@ def hand_cloud(pre: Preprocessed, camera: Camera, params: Params) -> tuple[np.nd
     return camera.unproject(pix[:, 0], pix[:, 1], zz), pix
 
 
+def neighbour_counts(tree, n: int, radius_m: float) -> np.ndarray:
+    """How many of the `n` points of `tree` (a cKDTree) lie within `radius_m` of each, itself
+    included: every pair within the radius counted once for each of its points (one pass over
+    the pairs, about twice as fast as a ball query per point)."""
+    pairs = tree.query_pairs(radius_m, output_type="ndarray")
+    return np.bincount(pairs.ravel(), minlength=n) + 1
+
+
 def palm_plane(
     points: np.ndarray, tolerance_m: float, samples: int
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -86,7 +94,7 @@ def segment(pre: Preprocessed, camera: Camera, params: Params) -> Segmentation |
         return None
     tree = cKDTree(pts)
     # 1. points with fewer neighbours than the average lie on narrow parts (fingers, rims)
-    counts = tree.query_ball_point(pts, params.neighbour_radius_m, return_length=True)
+    counts = neighbour_counts(tree, len(pts), params.neighbour_radius_m)
     narrow = counts < counts.mean()
     # 2. … and far from the palm centre or from the palm's plane, oriented as the palm's
     # largest flat patch (fingers folded in front of it tilt a least-squares plane) through
