@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,6 +11,7 @@ import numpy as np
 
 from hpe_cli.capture.base import Capture
 from hpe_cli.capture.open import CaptureRequest
+from hpe_cli.capture.read_ahead import read_ahead
 from hpe_cli.core.errors import HpeError
 from hpe_cli.core.output import check_output, lock_output
 from hpe_cli.model.calibration import FrameCalibration, average_profile, calibrate_frame, combine
@@ -37,26 +39,84 @@ def score_capture(
     frame: int | None = None,
     quiet: bool = True,
     hints: Hints | None = None,
+    stride: int = 1,
 ) -> list[FrameCalibration]:
     """Run the per-frame pipeline over the capture (up to `frame` if given) and calibrate on
-    each frame; returns one FrameCalibration per frame. With `hints` (rough hand positions
-    by frame) a frame without one has no hand."""
+    each frame; returns one FrameCalibration per frame scored, in frame order. With `hints`
+    (rough hand positions by frame) a frame without one has no hand.
+
+    `stride` > 1 (track's calibration pass, `scan_stride`): every `stride`-th frame is scored,
+    then every frame within `stride` − 1 of the `max_calibration_frames` best of them that
+    qualify, so that a pose held for `stride` frames is found at its best frame for about
+    1/`stride` of the work; when none qualifies, every frame (the average hand is scaled to
+    all of them)."""
+    from hpe_cli.core.progress import Progress
+
+    n = len(cap) if frame is None else min(frame + 1, len(cap))
+    if stride <= 1 or frame is not None:
+        return _score_frames(cap, range(n), params, model_params, hand, frame, quiet, hints)
+    progress = Progress(-(-n // stride), quiet=quiet)
+    try:
+        cals = _score_frames(
+            cap, range(0, n, stride), params, model_params, hand, None, True, hints, progress
+        )
+    finally:
+        progress.close()
+    best = sorted((c for c in cals if c.ok), key=lambda c: -c.score)
+    done = {c.index for c in cals}
+    if not best:
+        # nothing qualifies: the average hand is scaled to what every frame shows, as without
+        # a stride
+        return _score_frames(cap, range(n), params, model_params, hand, None, True, hints)
+    for c in best[: model_params.max_calibration_frames]:
+        near = [i for i in range(c.index - stride + 1, c.index + stride) if 0 <= i < n]
+        more = [i for i in near if i not in done]
+        if more:
+            run = range(more[0], more[-1] + 1)
+            extra = _score_frames(cap, run, params, model_params, hand, None, True, hints)
+            cals += [e for e in extra if e.index not in done]
+            done.update(run)
+    return sorted(cals, key=lambda c: c.index)
+
+
+def scan_stride(cap: Capture, model_params: ModelParams) -> int:
+    """Frames between those track's calibration pass scores first: the capture's frames per
+    `calibration_scan_interval_s` (at least 1)."""
+    return max(1, int(round(model_params.calibration_scan_interval_s * cap.fps)))
+
+
+def _score_frames(
+    cap: Capture,
+    indices: range,
+    params: Params,
+    model_params: ModelParams,
+    hand: str,
+    frame: int | None,
+    quiet: bool,
+    hints: Hints | None,
+    progress=None,
+) -> list[FrameCalibration]:
+    """FrameCalibrations of the frames `indices` (ascending), one pipeline run through them
+    (only `frame`'s kept if given)."""
     from hpe_cli.core.progress import Progress
 
     pipeline = FramePipeline(cap.camera, params, hand)
-    n = len(cap) if frame is None else min(frame + 1, len(cap))
-    progress = Progress(n, quiet=quiet)
+    own = progress is None
+    if own:
+        progress = Progress(len(indices), quiet=quiet)
+    frames = cap if indices == range(len(cap)) else (cap.frame(i) for i in indices)
     cals: list[FrameCalibration] = []
+    # the pipeline runs ahead in a thread (two cores or more), the calibration here
+    frames = itertools.takewhile(lambda fr: fr.index < indices.stop, frames)
+    found = ((fr, pipeline.process_frame(fr, hints)) for fr in frames)
     try:
-        for fr in cap:
-            if fr.index >= n:
-                break
-            res = pipeline.process_frame(fr, hints)
+        for fr, res in read_ahead(found):
             if frame is None or fr.index == frame:
                 cals.append(calibrate_frame(res, cap.camera, hand, model_params, fr.index))
             progress.update()
     finally:
-        progress.close()
+        if own:
+            progress.close()
     return cals
 
 
@@ -89,12 +149,13 @@ def calibrate_capture(
     quiet: bool = True,
     hints: Hints | None = None,
     average: str = "never",
+    stride: int = 1,
 ) -> Calibration:
     """A profile from the capture: from frame `frame`, or from its best frames.
 
     `average` "fallback": when no frame qualifies, the average adult hand scaled to what the
     capture shows (model.calibration.average_profile) instead of an error; "always": that
-    without trying to calibrate.
+    without trying to calibrate. `stride`: score_capture's (track's calibration pass).
 
     `hand` None: the thumb's side in the qualifying frames decides, with the palm toward the
     camera as calibration asks (a right hand has its thumb on the image's left); a second
@@ -104,7 +165,7 @@ def calibrate_capture(
     """
     if frame is not None and not 0 <= frame < len(cap):
         raise HpeError(f"{cap.path}: --frame {frame} is outside 0…{len(cap) - 1}")
-    cals = score_capture(cap, params, model_params, hand or "right", frame, quiet, hints)
+    cals = score_capture(cap, params, model_params, hand or "right", frame, quiet, hints, stride)
     told = hand is not None
     sides = [c.thumb_side for c in cals if c.ok]
     if told:
@@ -123,7 +184,7 @@ def calibrate_capture(
             told = True  # said once
         hand = "left" if sides and float(np.median(sides)) < 0 else "right"
         if hand == "left":
-            cals = score_capture(cap, params, model_params, hand, frame, quiet, hints)
+            cals = score_capture(cap, params, model_params, hand, frame, quiet, hints, stride)
         if sides:
             log.info(
                 "no --hand: a %s hand (the thumb's side in %d frame%s, palm toward the camera)",

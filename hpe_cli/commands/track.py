@@ -12,6 +12,7 @@ import numpy as np
 
 from hpe_cli.capture.base import Capture
 from hpe_cli.capture.open import CaptureRequest
+from hpe_cli.capture.read_ahead import read_ahead
 from hpe_cli.core.errors import HpeError
 from hpe_cli.core.output import check_output, lock_output
 from hpe_cli.io.pose_sequence import (
@@ -134,14 +135,23 @@ def auto_profile(
     frames calibrated as `calibrate` does, or, when none qualifies (`average` "fallback") or
     without trying (`average` "always", --profile average), the average adult hand scaled to
     what the capture shows."""
-    from hpe_cli.commands.calibrate import calibrate_capture, summary_lines
+    from hpe_cli.commands.calibrate import calibrate_capture, scan_stride, summary_lines
 
     if average == "always":
         log.info("--profile average: the average adult hand, scaled to the capture (a first pass)")
     else:
         log.info("no --profile: calibrating on the capture's best frames (a first pass)")
+    # a first pass through every `scan_stride`-th frame and around the best of them
     cal = calibrate_capture(
-        cap, params, model_params, hand, name="auto", quiet=quiet, hints=hints, average=average
+        cap,
+        params,
+        model_params,
+        hand,
+        name="auto",
+        quiet=quiet,
+        hints=hints,
+        average=average,
+        stride=scan_stride(cap, model_params) if average != "always" else 1,
     )
     if cal.method == "average":
         if average != "always":
@@ -312,8 +322,11 @@ def _track(
                 tips_total += int(np.isfinite(np.asarray(tips)[:, 0]).sum())
 
         try:
-            for fr in _frames_from(cap, start, model_params.resume_warmup_frames):
-                res = pipeline.process_frame(fr, hints)
+            frames = _frames_from(cap, start, model_params.resume_warmup_frames)
+            # decoding and the per-frame pipeline run ahead in a thread (with two cores or
+            # more), the model and the writing here: each in frame order
+            found = ((fr, pipeline.process_frame(fr, hints)) for fr in frames)
+            for fr, res in read_ahead(found):
                 if fr.index < start:  # warm-up before the cut: the model's state, not written
                     if backfill is not None:
                         backfill.tracker.update(res, fr.timestamp_s)

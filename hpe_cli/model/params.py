@@ -50,6 +50,9 @@ class ModelParams:
     # frames that mislead (a folded thumb, a claw) are refused: one qualifying frame tells it
     min_frames_for_hand: int = 1  # qualifying frames needed to tell left from right (no --hand)
     calibration_score_margin: float = 0.2  # frames within this of the best score are used
+    # track without --profile scores frames this far apart, then every frame around the best
+    # of them (a calibration pose is held longer than this): a fraction of the pipeline's work
+    calibration_scan_interval_s: float = 0.2  # track's calibration pass: time between scored frames
     # global pose (§2.6)
     # used where a frame's time stamp does not give the interval (the first step, a repeat)
     default_frame_interval_s: float = 1 / 30  # time between frames of a 30 Hz depth camera
