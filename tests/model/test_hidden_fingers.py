@@ -122,37 +122,42 @@ def _synth(run_hpe, tmp_path, name: str, *args: str):
 
 def test_track_folds_the_thumb_across_the_palm(tmp_path, run_hpe):
     """`folded-thumb` (the thumb folds across the palm while the fingers stay stretched),
-    tracked with the true hand as the profile (calibration's own thumb error left out): while
-    folded, the thumb's tip is within 20 mm on average; relaxing toward the rest pose, as the
-    thumb did before, it is not."""
-    cap = _synth(
-        run_hpe,
-        tmp_path,
-        "ft",
-        "--script",
-        "folded-thumb",
-        "--seed",
-        "3301",
-        "--out-fps",
-        "10",
-        "--count",
-        "22",
-    )
+    tracked with the true hand as the profile (calibration's own thumb error left out), two
+    captures of it: while folded, the thumb's tip is within 20 mm on average; relaxing toward
+    the rest pose, as the thumb did before, it is not. (One capture alone is a coin toss at
+    the limit: over seeds 3301…3305 the mean was 9.5–20.2 mm.)"""
     prof = tmp_path / "true.json"
     write_profile(prof, Profile(HandShape.default(), name="true hand"))
     (tmp_path / "rest.json").write_text(json.dumps({"model": {"hidden_thumb_fit": False}}))
-    err = {}
-    for name, extra in {"fit": [], "rest": ["--params", str(tmp_path / "rest.json")]}.items():
-        out = tmp_path / f"{name}.h5"
-        r = run_hpe("track", str(cap), "-o", str(out), "-q", "--profile", str(prof), *extra)
-        assert r.returncode == 0, r.stderr
-        with h5py.File(out) as f, h5py.File(cap / "ground_truth.h5") as gt:
-            folded = gt["joint_angles"][:, 0] > np.deg2rad(40)
-            assert folded.sum() >= 8
-            e = np.linalg.norm(f["joints"][:, 4] - gt["joints"][:, 4], axis=1)[folded]
-            err[name] = float(e.mean())
-            if name == "fit":
-                assert (f["alignment_case"][folded, 0] == CASES.index("hidden")).mean() > 0.5
+    errs: dict[str, list[np.ndarray]] = {"fit": [], "rest": []}
+    for seed in ("3301", "3302"):
+        cap = _synth(
+            run_hpe,
+            tmp_path,
+            f"ft{seed}",
+            "--script",
+            "folded-thumb",
+            "--seed",
+            seed,
+            "--out-fps",
+            "10",
+            "--count",
+            "22",
+        )
+        for name, extra in {"fit": [], "rest": ["--params", str(tmp_path / "rest.json")]}.items():
+            out = tmp_path / f"{name}-{seed}.h5"
+            r = run_hpe("track", str(cap), "-o", str(out), "-q", "--profile", str(prof), *extra)
+            assert r.returncode == 0, r.stderr
+            with h5py.File(out) as f, h5py.File(cap / "ground_truth.h5") as gt:
+                folded = gt["joint_angles"][:, 0] > np.deg2rad(40)
+                assert folded.sum() >= 8
+                errs[name].append(
+                    np.linalg.norm(f["joints"][:, 4] - gt["joints"][:, 4], axis=1)[folded]
+                )
+                if name == "fit":
+                    hidden = f["alignment_case"][folded, 0] == CASES.index("hidden")
+                    assert hidden.mean() > 0.5
+    err = {name: float(np.concatenate(e).mean()) for name, e in errs.items()}
     assert err["fit"] < 0.02, err
     assert err["rest"] > 1.5 * err["fit"], err
 
