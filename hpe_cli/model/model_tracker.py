@@ -93,9 +93,9 @@ class ModelFrame:
         """Rotation as (w, x, y, z); NaN without a pose."""
         if self.rotation is None:
             return np.full(4, np.nan)
-        from scipy.spatial.transform import Rotation
+        from hpe_cli.model.rotations import quaternion_xyzw
 
-        return Rotation.from_matrix(self.rotation).as_quat()[[3, 0, 1, 2]]
+        return quaternion_xyzw(self.rotation)[[3, 0, 1, 2]]
 
 
 class ModelTracker:
@@ -252,7 +252,7 @@ class ModelTracker:
         """ICP pins the palm's plane and position, but hardly its turn about the palm normal
         (a smooth patch slides on itself): move that turn a fraction of the way toward the
         frame's detected carpus → palm direction."""
-        from scipy.spatial.transform import Rotation
+        from hpe_cli.model.rotations import matrix_of_rotvec
 
         p = self.params
         det = detected_rotation(
@@ -262,7 +262,7 @@ class ModelTracker:
         y_det = det[:, 1] - z * (det[:, 1] @ z)
         y_det /= np.linalg.norm(y_det)
         phi = np.arctan2(np.cross(rot[:, 1], y_det) @ z, rot[:, 1] @ y_det)
-        turn = Rotation.from_rotvec(z * p.detection_gain * phi).as_matrix()
+        turn = matrix_of_rotvec(z * p.detection_gain * phi)
         return turn @ rot
 
     def _slide_toward(self, pc: np.ndarray, detected: np.ndarray, normal: np.ndarray) -> np.ndarray:

@@ -51,13 +51,13 @@ class OneEuro:
 
 def smooth_rotation(filt: OneEuro, rotation: np.ndarray, t_s: float) -> np.ndarray:
     """Filter a rotation matrix through its quaternion (sign kept continuous)."""
-    from scipy.spatial.transform import Rotation
+    from hpe_cli.model.rotations import matrix_of_xyzw, quaternion_xyzw
 
-    q = Rotation.from_matrix(rotation).as_quat()
+    q = quaternion_xyzw(rotation)
     if filt.x is not None and q @ filt.x < 0:
         q = -q
     qs = filt(q, t_s)
-    return Rotation.from_quat(qs / np.linalg.norm(qs)).as_matrix()
+    return matrix_of_xyzw(qs)
 
 
 __all__ = ["OneEuro", "smooth_rotation"]
