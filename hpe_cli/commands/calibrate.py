@@ -67,7 +67,8 @@ def score_capture(
     if not best:
         # nothing qualifies: the average hand is scaled to what every frame shows, as without
         # a stride
-        return _score_frames(cap, range(n), params, model_params, hand, None, True, hints)
+        log.info("%s: no frame %d apart qualifies: scoring every frame", cap.path, stride)
+        return _score_frames(cap, range(n), params, model_params, hand, None, quiet, hints)
     for c in best[: model_params.max_calibration_frames]:
         near = [i for i in range(c.index - stride + 1, c.index + stride) if 0 <= i < n]
         more = [i for i in near if i not in done]
