@@ -198,6 +198,25 @@ class HandShape:
         return cls(roots, frames, bones, radii, palm_center, 26.0 * mm, side)
 
 
+def _walk_chains(
+    base: np.ndarray, roots: np.ndarray, bones: np.ndarray, a: np.ndarray
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each moving bone's frame and end point (hand frame, m) along kinematic chains: the
+    first joint has two DoF (flexion about x, abduction about z), then two hinges about x.
+    `base` (C.., 3, 3), `roots` (C.., 3), `bones` (C.., 3) m and angles `a` (..., C.., 4) rad,
+    for one chain (no C axis) or several; returns three (frames (..., C.., 3, 3), ends
+    (..., C.., 3))."""
+    r = base @ _rot_z(a[..., 1]) @ _rot_x(-a[..., 0])
+    p = np.broadcast_to(roots, a.shape[:-1] + (3,))
+    out = []
+    for k in range(3):
+        if k:
+            r = r @ _rot_x(-a[..., k + 1])
+        p = p + r[..., :, 1] * bones[..., k, None]
+        out.append((r, p))
+    return out
+
+
 def forward_kinematics(
     shape: HandShape,
     angles: np.ndarray,
@@ -217,15 +236,9 @@ def forward_kinematics(
     a = angles.reshape(batch + (5, 4))
     joints = np.zeros(batch + (21, 3))
     frames = np.broadcast_to(np.eye(3), batch + (21, 3, 3)).copy()
-    # all five chains at once: the first joint has two DoF (flexion about x, abduction
-    # about z), then two hinges about x
     joints[..., CHAINS[:, 0], :] = shape.roots
-    r = shape.base_frames @ _rot_z(a[..., 1]) @ _rot_x(-a[..., 0])  # (..., 5, 3, 3)
-    p = np.broadcast_to(shape.roots, batch + (5, 3))
-    for k in range(3):
-        if k:
-            r = r @ _rot_x(-a[..., k + 1])
-        p = p + r[..., :, 1] * shape.bones[:, k, None]
+    bones = _walk_chains(shape.base_frames, shape.roots, shape.bones, a)  # all five at once
+    for k, (r, p) in enumerate(bones):
         joints[..., CHAINS[:, k + 1], :] = p
         frames[..., CHAINS[:, k + 1], :, :] = r
     m = shape.mirror
@@ -255,12 +268,9 @@ def chain_positions(
     batch = a.shape[:-1]
     out = np.empty(batch + (4, 3))
     out[..., 0, :] = shape.roots[f]
-    r = shape.base_frames[f] @ _rot_z(a[..., 1]) @ _rot_x(-a[..., 0])
-    p = np.broadcast_to(shape.roots[f], batch + (3,))
-    for k in range(3):
-        if k:
-            r = r @ _rot_x(-a[..., k + 1])
-        p = p + r[..., :, 1] * shape.bones[f, k]
+    for k, (_, p) in enumerate(
+        _walk_chains(shape.base_frames[f], shape.roots[f], shape.bones[f], a)
+    ):
         out[..., k + 1, :] = p
     if shape.side == "left":
         out = out @ shape.mirror
