@@ -37,11 +37,10 @@ class RunInterrupted(signals.Interrupted):
 
 
 def default_jobs() -> int:
-    """The cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:
-        return max(1, os.cpu_count() or 1)
+    """The cores this process may use (core.cpus.usable_cores)."""
+    from hpe_cli.core.cpus import usable_cores
+
+    return usable_cores()
 
 
 def _single_threaded() -> None:

@@ -8,23 +8,16 @@ whole images), so with two or more cores they overlap; the order of frames is ke
 
 from __future__ import annotations
 
-import os
 import queue
 import threading
 from collections.abc import Iterable, Iterator
 from typing import TypeVar
 
+from hpe_cli.core.cpus import usable_cores
+
 T = TypeVar("T")
 
 DEFAULT_DEPTH = 4  # frames read ahead (a 640×480 float32 frame is 1.2 MB)
-
-
-def usable_cores() -> int:
-    """The CPUs this process may run on (its affinity mask, as taskset sets it)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
 
 
 def read_ahead(
@@ -85,4 +78,4 @@ def read_ahead(
             t.join(timeout=0.05)
 
 
-__all__ = ["read_ahead", "usable_cores"]
+__all__ = ["read_ahead"]
