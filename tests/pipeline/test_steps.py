@@ -167,11 +167,10 @@ def test_two_fingers_in_one_cluster_are_split_in_two(open_hand):
     which = [int(np.argmin(np.linalg.norm(pts[nodes] - t, axis=1))) for t in tips[[1, 2]]]
     a, b = (int(res.seg.cluster[nodes[k]]) for k in which)
     merged = np.where(res.seg.cluster == b, a, res.seg.cluster)
-    g2 = geodesic_graph(res.pre, res.seg, P)
-    one, _ = geodesic_maxima(pts, merged, g2, P)
+    one, _ = geodesic_maxima(pts, merged, g, P)  # the same surface graph, other clusters
     assert len(one) == len(nodes) - 1
     min_far = max(P.min_tip_palm_distance_m, P.min_tip_palm_ratio * res.pre.palm_radius_m)
-    cand = split_touching(pts, merged, g2, one, res.pre.palm_surface, min_far, P)
+    cand = split_touching(pts, merged, g, one, res.pre.palm_surface, min_far, P)
     assert len(cand.nodes) == len(nodes)
     found = pts[np.array(cand.nodes)]
     assert all(np.linalg.norm(found - tips[f], axis=1).min() < 0.015 for f in (1, 2))
