@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -108,7 +107,6 @@ def _score_frames(
     frames = cap if indices == range(len(cap)) else (cap.frame(i) for i in indices)
     cals: list[FrameCalibration] = []
     # the pipeline runs ahead in a thread (two cores or more), the calibration here
-    frames = itertools.takewhile(lambda fr: fr.index < indices.stop, frames)
     found = ((fr, pipeline.process_frame(fr, hints)) for fr in frames)
     try:
         for fr, res in read_ahead(found):
