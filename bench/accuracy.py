@@ -14,8 +14,8 @@ frame, then the issue-12 targets beside the results:
 
 - 21 joints on ≥ 90 % of the frames that show a hand, in both modes;
 - mean 21-joint error ≤ 12 mm on open and relaxed hands (`relaxed`), ≤ 18 mm on gestures
-  calibrated on the capture, ≤ 20 mm with no calibration (`average`, and `no-open`, whose
-  frames never show an open hand, in both modes);
+  calibrated on the capture, ≤ 20 mm with no calibration (`average`, and `no-open`,
+  `fist-only` and `point-only`, whose frames never show an open hand, in both modes);
 - recall of extended fingertips ≥ 0.95 and ≤ 0.2 false fingertips per frame on every script.
 """
 
@@ -34,9 +34,19 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-SCRIPTS = ("relaxed", "gestures", "claw-pinch", "folded-thumb", "hidden", "no-open")
+SCRIPTS = (
+    "relaxed",
+    "gestures",
+    "claw-pinch",
+    "folded-thumb",
+    "hidden",
+    "no-open",
+    "fist-only",
+    "point-only",
+)
 OPEN_SCRIPTS = ("relaxed",)
-UNCALIBRATABLE = ("no-open",)  # no frame qualifies: both modes run on the average hand
+# no frame qualifies: both modes run on the average hand
+UNCALIBRATABLE = ("no-open", "fist-only", "point-only")
 THRESHOLD_MM = 25.0
 
 

@@ -339,7 +339,7 @@ def _track(
                 progress.update(extra=f"{tips_total / max(with_hand, 1):.1f} tips/frame")
         except KeyboardInterrupt:
             if backfill is not None:  # frames held for tracking backward are finished too
-                for tf in backfill.flush():
+                for tf in backfill.flush(fit=False):
                     write(tf.res, tf.t_s, tf.model)
             raise
         finally:

@@ -53,4 +53,76 @@ def unexplained_m(shape: HandShape, joints: np.ndarray, points: np.ndarray, clip
     return float(np.minimum(surface_distance(points, a, b, r), clip_m).mean())
 
 
-__all__ = ["model_capsules", "surface_distance", "unexplained_m"]
+def depth_disagreement_m(
+    samples: np.ndarray,
+    radius: np.ndarray,
+    depth_m: np.ndarray,
+    mask: np.ndarray,
+    project,
+    tolerance_m: float,
+    miss_m: float,
+) -> np.ndarray:
+    """The other way round: how badly model surface points disagree with the depth image,
+    the mean (...,) m over the last but one axis of `samples` (..., S, 3) camera m, points on
+    capsule axes of `radius` (S,) m. A point projected (`project`: camera points → pixels of
+    `depth_m`) off the hand `mask` costs `miss_m` (it would be seen there); on it, a surface
+    more than `tolerance_m` in front of the observed depth costs that much (up to `miss_m`);
+    one behind it is occluded and costs nothing (as alignment.depth_cost, for a whole hand)."""
+    front = samples[..., 2] - radius
+    px = project(samples)
+    px = np.rint(np.where(np.isfinite(px), px, -1.0)).astype(np.int64)
+    h, w = mask.shape
+    inside = (px[..., 0] >= 0) & (px[..., 0] < w) & (px[..., 1] >= 0) & (px[..., 1] < h)
+    u, v = np.clip(px[..., 0], 0, w - 1), np.clip(px[..., 1], 0, h - 1)
+    on_hand = inside & mask[v, u] & (samples[..., 2] > 0)
+    ahead = depth_m[v, u] - front - tolerance_m
+    return np.where(on_hand, np.clip(ahead, 0.0, miss_m), miss_m).mean(axis=-1)
+
+
+def rigid_fit_costs(
+    shape: HandShape,
+    joints_hand: np.ndarray,
+    rotations: np.ndarray,
+    positions: np.ndarray,
+    points: np.ndarray,
+    depth_m: np.ndarray,
+    mask: np.ndarray,
+    project,
+    clip_m: float,
+    tolerance_m: float,
+    miss_m: float,
+    per_capsule: int = 4,
+    chunk: int = 16,
+) -> np.ndarray:
+    """Both-way disagreement (K,) m of one posed hand, `joints_hand` (21, 3) m in the hand
+    frame, placed K ways (rotations (K, 3, 3), wrists positions (K, 3) camera m) with the
+    observed hand: the mean clipped distance of the `points` (N, 3) to the model's capsules
+    (`unexplained_m`) plus the `depth_disagreement_m` of `per_capsule` points along each
+    capsule. Points are moved into each placement's hand frame rather than the model out of
+    it; `chunk` placements at a time bound the memory (chunk × N × capsules)."""
+    a, b, r = model_capsules(shape, joints_hand)
+    t = (np.arange(per_capsule) + 0.5) / per_capsule
+    samples = (a[:, None] + t[None, :, None] * (b - a)[:, None]).reshape(-1, 3)
+    s_r = np.repeat(r, per_capsule)
+    out = np.empty(len(rotations))
+    for k in range(0, len(rotations), chunk):
+        rot, pos = rotations[k : k + chunk], positions[k : k + chunk]
+        local = np.einsum("nj,kji->kni", points, rot) - np.einsum("kj,kji->ki", pos, rot)[:, None]
+        ab = b - a
+        ap = local[:, :, None, :] - a[None, None]  # (k, N, M, 3)
+        tt = np.clip((ap * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0.0, 1.0)
+        d = np.linalg.norm(ap - tt[..., None] * ab, axis=-1) - r
+        near = np.minimum(np.maximum(d.min(axis=2), 0.0), clip_m).mean(axis=1)
+        cam = np.einsum("kij,sj->ksi", rot, samples) + pos[:, None]
+        far = depth_disagreement_m(cam, s_r, depth_m, mask, project, tolerance_m, miss_m)
+        out[k : k + chunk] = near + far
+    return out
+
+
+__all__ = [
+    "depth_disagreement_m",
+    "model_capsules",
+    "rigid_fit_costs",
+    "surface_distance",
+    "unexplained_m",
+]

@@ -11,6 +11,7 @@ import numpy as np
 from hpe_cli.model.alignment import (
     COUPLING,
     align_hand,
+    curl_angles,
     hidden_curl,
     hidden_thumb,
     nearest_reach,
@@ -72,6 +73,14 @@ def _extended(
     return np.concatenate([path, more]), np.concatenate([arc, arc[-1] + s])
 
 
+def _turned(base: np.ndarray, axis: int, angles: np.ndarray) -> np.ndarray:
+    """Rotations (K, 3, 3) by `angles` (K,) rad about column `axis` of `base` (Rodrigues)."""
+    k = base[:, axis]
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    a = np.asarray(angles, dtype=np.float64)[:, None, None]
+    return np.eye(3) + np.sin(a) * kx + (1.0 - np.cos(a)) * (kx @ kx)
+
+
 @dataclass
 class ModelFrame:
     """The model in one frame (camera coordinates, metres, radians)."""
@@ -111,6 +120,14 @@ class ModelTracker:
         self.hand = profile.hand
         self.params = params or ModelParams()
         self.relaxed = clamp_angles(np.deg2rad(RELAXED_DEG))
+        # the hand curled as a fit start tries it (a curl of 1 is a fist)
+        p = self.params
+        curls = np.linspace(p.fit_start_min_curl, 1.0, p.fit_start_curl_steps)
+        curled = np.repeat(self.relaxed[None], len(curls), axis=0)
+        for f in range(1, 5):
+            curled[:, 4 * f : 4 * f + 4] = curl_angles(f, curls, 0.0)
+        self.curled_joints, _ = forward_kinematics(self.shape, curled)
+        self._fit_now = False  # start_by_fit: a fresh start may fit the depth
         self.nearest = np.array(
             [nearest_reach(self.shape, f, self.params.reach_grid_steps) for f in range(5)]
         )
@@ -124,6 +141,7 @@ class ModelTracker:
         self.normals: np.ndarray | None = None
         self.last_fit = (float("nan"), float("nan"))
         self.template_weak = True
+        self.fitted = False  # the template is the hand's whole visible surface (a fit start)
         self.last_t = float("nan")
         self.last: ModelFrame | None = None
         self.angles = np.zeros(20)
@@ -147,7 +165,14 @@ class ModelTracker:
             pos = wrist_for_palm_center(self.shape, rot, prev_pc)
         elif p.side_test and self.camera is not None:
             rot, pos = self._better_side(res, rot, pos)
-        self.rotation, self.position = rot, pos
+        self._init_pose(res, rot, pos)
+
+    def _init_pose(self, res, rot: np.ndarray, pos: np.ndarray, fitted: bool = False) -> None:
+        """Pose (rot, pos), palm template and filters, the template from the frame's palm
+        points around that pose; with `fitted` (a fit start: the palm may be hidden behind
+        the fingers), from the hand's whole visible surface there."""
+        p = self.params
+        self.rotation, self.position, self.fitted = rot, pos, fitted
         pts = self._palm_now(res, rot, pos)
         self.template = (pts - pos) @ rot
         self.normals = (
@@ -163,6 +188,8 @@ class ModelTracker:
         """The frame's palm points around the palm predicted by the pose (rot, pos)."""
         pc = palm_center(self.shape, rot, pos)
         band = 0.5 * self.shape.palm_thickness + self.params.palm_band_m
+        if self.fitted:
+            band += self.params.fit_start_depth_m
         r = self.params.palm_search_ratio * self.shape.extra.get("palm_r", res.pre.palm_radius_m)
         return palm_points_near(res, pc, rot[:, 2], r, band, self.params.palm_template_points)
 
@@ -291,7 +318,12 @@ class ModelTracker:
             pc = palm_center(self.shape, icp.rotation, icp.position)
             det = self._detected(res, self.rotation)
             det_pc = palm_center(self.shape, *det)
-            off = float(np.linalg.norm(pc - det_pc))
+            d = pc - det_pc
+            if self.fitted:
+                # the detected palm centre lies on the fingers in front of a hidden palm
+                ray = det_pc / np.linalg.norm(det_pc)
+                d = d - (d @ ray) * ray
+            off = float(np.linalg.norm(d))
             if icp.ok and off <= p.max_palm_disagreement_m:
                 rot = icp.rotation
                 if reliable:
@@ -369,6 +401,153 @@ class ModelTracker:
         joints, _ = forward_kinematics(self.shape, angles, rot, pos)
         return unexplained_m(self.shape, joints, res.seg.points, self.params.unexplained_clip_m)
 
+    def start_by_fit(self, res, t_s: float) -> ModelFrame | None:
+        """Start the model on this frame (res at t_s s) even if it shows fewer stretched
+        fingers than a detection needs, by fitting the depth (`_fit_start`): the frame's
+        model, or None (and no start) when no placement fits."""
+        if self.template is not None:
+            return None
+        self._fit_now = True
+        try:
+            mf = self.update(res, t_s)
+        finally:
+            self._fit_now = False
+        return mf if mf.rotation is not None else None
+
+    def _fit_start(self, res) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """A start for a hand with fewer stretched fingers than a detection needs (a fist, a
+        pointing hand): the placement (rotation, wrist) of the model, the detected
+        orientation turned about the palm normal and about the hand's axis, moved along the
+        axis and away from the camera, that agrees best with the frame's depth both ways
+        (`_fit_cost`), and that disagreement (m). A coarse grid of placements is scored
+        with the fingers curled (explained_depth.rigid_fit_costs, from
+        `fit_start_min_curl` to a fist), the best `fit_start_refine` refined by a local
+        search, and those scored again with their fingers aligned to the candidates they
+        fit and the others curled to fit the depth. None when even the best disagrees by
+        more than `fit_start_max_cost_m` (not a hand: a desk edge, an arm) or when the palm
+        circle is not of the calibrated size."""
+        from hpe_cli.model.explained_depth import rigid_fit_costs
+
+        p, pre = self.params, res.pre
+        if not p.fit_start or self.camera is None or res.seg is None:
+            return None
+        palm_r = self.shape.extra.get("palm_r")
+        if palm_r is not None and abs(pre.palm_radius_m / palm_r - 1.0) > p.max_palm_radius_change:
+            return None
+        fit = self._fit_frame(res)
+        if fit is None:
+            return None
+        pts, args = fit
+        tol, miss, clip = p.hidden_depth_tolerance_m, p.hidden_miss_m, p.unexplained_clip_m
+        base = detected_rotation(
+            res, self.hand, None, p.min_fingers_for_detection, p.min_fingers_for_thumb_side
+        )
+        ray = pre.palm_center / np.linalg.norm(pre.palm_center)
+        mpc = self.shape.mirror @ self.shape.palm_center
+
+        def place(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """Placements (rotations, wrists) of q (K, 4): turn about the palm normal and
+            about the hand's axis (rad), shift along the axis and depth behind the surface."""
+            rot = _turned(base, 2, q[:, 0]) @ _turned(base, 1, q[:, 1]) @ base
+            pc = pre.palm_center + q[:, 2:3] * rot[:, :, 1] + q[:, 3:4] * ray
+            return rot, pc - rot @ mpc
+
+        def costs(q: np.ndarray, joints: np.ndarray) -> np.ndarray:
+            rots, poss = place(q)
+            return np.stack(
+                [
+                    rigid_fit_costs(self.shape, j, rots, poss, pts, *args, clip, tol, miss)
+                    for j in joints
+                ]
+            ).min(axis=0)
+
+        # a coarse grid (steps doubled, fingers three quarters curled), then each of the
+        # best placements refined by a local search that halves its steps twice
+        lo = np.array([-p.fit_start_turn_deg, -p.fit_start_tilt_deg, 0.0, 0.0])
+        hi = np.array(
+            [p.fit_start_turn_deg, p.fit_start_tilt_deg, p.fit_start_shift_m, p.fit_start_depth_m]
+        )
+        lo[:2], hi[:2] = np.deg2rad(lo[:2]), np.deg2rad(hi[:2])
+        lo[2] = -hi[2]
+        # the palm circle of a fist may lie on the forearm: the palm centre lies anywhere
+        # up to its distance from the knuckles short of the hand's free end
+        free_end = float(((pts - pre.palm_center) @ base[:, 1]).max())
+        knuckles = float(self.shape.roots[2, 1] - self.shape.palm_center[1])
+        hi[2] = max(hi[2], free_end - knuckles)
+        step = np.array(
+            [
+                np.deg2rad(p.fit_start_turn_step_deg),
+                np.deg2rad(p.fit_start_tilt_step_deg),
+                p.fit_start_step_m,
+                p.fit_start_step_m,
+            ]
+        )
+        # a step of 0 leaves its axis unsearched
+        axes = [
+            np.arange(lo[i], hi[i] + 1e-9, 2 * step[i]) if step[i] > 0 else np.zeros(1)
+            for i in range(4)
+        ]
+        grid = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+        mid = self.curled_joints[len(self.curled_joints) // 2][None]
+        coarse = costs(grid, mid)
+        moves = np.concatenate([np.eye(4), -np.eye(4)])
+        found = []
+        for k in np.argsort(coarse)[: p.fit_start_refine]:
+            q, c = grid[k], costs(grid[k][None], self.curled_joints)[0]
+            for h in (step, step / 2, step / 4):
+                while True:
+                    near = np.clip(q + moves * h, lo, hi)
+                    cn = costs(near, self.curled_joints)
+                    if cn.min() >= c:
+                        break
+                    q, c = near[int(np.argmin(cn))], float(cn.min())
+            found.append(q)
+        rots, poss = place(np.array(found))
+        best = min(
+            (
+                (self._fit_cost(res, rot, pos, fit), rot.copy(), pos.copy())
+                for rot, pos in zip(rots, poss, strict=True)
+            ),
+            key=lambda b: b[0],
+        )
+        return best if best[0] <= p.fit_start_max_cost_m else None
+
+    def _fit_frame(self, res) -> tuple[np.ndarray, tuple] | None:
+        """What a fit compares a placement with: at most `fit_start_points` of the frame's
+        hand points (N, 3) m, and (depth, mask, project) of its hand crop; None with fewer
+        points than `min_palm_points`."""
+        p, cam, pre = self.params, self.camera, res.pre
+        pts = np.asarray(res.seg.points, dtype=np.float64)
+        if len(pts) < p.min_palm_points:
+            return None
+        if len(pts) > p.fit_start_points:
+            pts = pts[:: -(-len(pts) // p.fit_start_points)]
+        origin = np.array(pre.roi[:2], dtype=np.float64)
+
+        def project(q: np.ndarray) -> np.ndarray:
+            return cam.project(q) - origin
+
+        return pts, (pre.depth, pre.mask, project)
+
+    def _fit_cost(self, res, rot: np.ndarray, pos: np.ndarray, fit: tuple) -> float:
+        """Both-way disagreement (m) of the model placed at (rot, pos) with the frame
+        (`_fit_frame`), its fingers aligned to the candidates they fit and the others curled
+        (the thumb folded) to fit the depth."""
+        from hpe_cli.model.explained_depth import rigid_fit_costs
+
+        p = self.params
+        pts, args = fit
+        paths, tips = self._assign(res, rot, pos)
+        angles, *_ = self._pose_chains(res, rot, pos, paths, tips, self.relaxed, gain=1.0)
+        # a fist's knuckles may be taken for fingertips: also every finger curled to fit
+        hidden, *_ = self._pose_chains(res, rot, pos, [None] * 5, tips, self.relaxed, gain=1.0)
+        tol, miss, clip = p.hidden_depth_tolerance_m, p.hidden_miss_m, p.unexplained_clip_m
+        costs = [
+            rigid_fit_costs(self.shape, j, rot[None], pos[None], pts, *args, clip, tol, miss)[0]
+            for j in forward_kinematics(self.shape, np.stack([angles, hidden]))[0]
+        ]
+        return float(min(costs))
+
     def _shifted(self, res, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
         """The wrist of a detected pose (rot, pos) moved along the hand's axis until its most
         stretched finger is straight (global_pose.stretch_shift): the palm circle that placed
@@ -403,10 +582,18 @@ class ModelTracker:
         status, note = "ok", ""
         fit = rmse = float("nan")
         fresh = self.template is None
+        fitted = False
         if fresh:
+            start = None
             if not self._could_start(res):
-                return ModelFrame("no_hand", note="not the calibrated hand")
-            self._init_from_detection(res)
+                start = self._fit_start(res) if self._fit_now else None
+                if start is None:
+                    return ModelFrame("no_hand", note="not the calibrated hand")
+                self._init_pose(res, start[1], start[2], fitted=True)
+                fitted = True
+                note = f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
+            else:
+                self._init_from_detection(res)
             status = "reinitialised"
         else:
             dt = (
@@ -454,7 +641,7 @@ class ModelTracker:
                 what = "orientation" if keep_palm else "pose"
                 note = f"{n_held} fingers fit the tracked pose, {n_c} the detected {what}"
                 rot, n_fit = rot_d, sum(q is not None for q in paths)
-        if fresh and n_fit < p.min_fingers_for_detection:
+        if fresh and not fitted and n_fit < p.min_fingers_for_detection:
             # a fresh start must show a hand: enough fingertips that fit the model's chains
             self._reset()
             return ModelFrame("no_hand", note=f"{n_fit} fingers fit the calibrated hand")

@@ -88,6 +88,28 @@ class ModelParams:
     palm_normal_radius_m: float = 0.015  # template normals fit the palm within this radius
     palm_normal_neighbours: int = 24  # template normals fit at most this many neighbours
     min_fingers_for_detection: int = 3  # fewer tips: the detected pose is not trusted
+    # frames held for tracking backward that no detection started (a fist, a pointing hand)
+    # start by fitting the model, its unseen fingers curled, to the depth: the detected
+    # orientation turned about the palm normal and the hand's axis, moved along the axis and
+    # away from the camera; the placement that agrees best with the depth both ways wins
+    fit_start: bool = True  # start the model on a fist or a pointing hand by fitting the depth
+    fit_start_turn_deg: float = 15.0  # turns about the palm normal tried, ± this
+    fit_start_turn_step_deg: float = 7.5  # step of the turns about the palm normal
+    # the palm normal measured on folded fingers tilts about the hand's axis with them
+    fit_start_tilt_deg: float = 30.0  # turns about the hand's axis tried, ± this
+    fit_start_tilt_step_deg: float = 15.0  # step of the turns about the hand's axis
+    fit_start_shift_m: float = 0.03  # shifts along the hand's axis tried, ± this
+    # a fist seen from its palm side shows the curled fingers, a proximal phalanx and two
+    # finger thicknesses in front of the palm centre
+    fit_start_depth_m: float = 0.08  # palm centres tried behind the seen surface, up to this
+    fit_start_step_m: float = 0.01  # step of the shifts and depths tried
+    fit_start_min_curl: float = 0.5  # finger curls tried from this (0 stretched) to 1 (a fist)
+    fit_start_curl_steps: int = 3  # finger curls tried, evenly
+    fit_start_points: int = 300  # hand points compared with each placement, at most
+    fit_start_refine: int = 3  # best placements of a coarse grid searched further
+    fit_start_max_cost_m: float = 0.012  # a best fit disagreeing more is no hand (a desk edge)
+    fit_start_interval_s: float = 0.2  # frames tried for a fit start are this far apart
+    fit_start_tries: int = 5  # frames tried for a fit start, the latest held first
     # with a previous pose, fewer tips leave the thumb's side to the previous palm normal
     min_fingers_for_thumb_side: int = 4  # tips needed for the thumb to set the palm's side
     # stretched fingers the tracked pose leaves unfit: the hand moved more than ICP followed

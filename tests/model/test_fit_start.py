@@ -1,0 +1,80 @@
+"""Held frames that no detection starts are started by fitting the model to the depth."""
+
+import numpy as np
+import pytest
+
+from hpe_cli.capture import open_capture
+from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
+from hpe_cli.io.pose_sequence import read_pose_sequence
+from hpe_cli.model.backward_tracking import BackwardFill
+from hpe_cli.model.calibration import average_profile
+from hpe_cli.model.hand_model import TIP_JOINTS
+from hpe_cli.model.model_tracker import ModelTracker
+from hpe_cli.model.params import ModelParams
+from hpe_cli.pipeline.frame_pipeline import FramePipeline
+from hpe_cli.pipeline.params import Params
+
+PALM = [0, *(TIP_JOINTS[1:] - 3)]  # the wrist and the MCPs of index … little
+# no detection can start the model: it needs more fingers than a hand has
+NO_DETECTION = ModelParams(min_fingers_for_detection=6)
+
+
+def _track(root, script: str, seed: int, renderer: str, params: ModelParams):
+    cap_dir = root / f"{script}-{renderer}-{seed}"
+    if not cap_dir.exists():  # rendered once per module
+        write_synthetic(
+            cap_dir,
+            script=script,
+            seed=seed,
+            anatomy="random",
+            renderer=renderer,
+            distance_m=0.6,
+            fps=10.0,
+            wall=False,
+        )
+    gt = read_pose_sequence(cap_dir / GROUND_TRUTH)
+    with open_capture(cap_dir) as cap:
+        pipeline = FramePipeline(cap.camera, Params(), "right")
+        frames = [(pipeline.process_frame(fr), fr.timestamp_s) for fr in cap]
+        profile = average_profile([], "right", params, camera=cap.camera)
+        fill = BackwardFill(ModelTracker(profile, params, cap.camera), params.max_backward_frames)
+        out = [tf for res, t in frames for tf in fill.push(res, t)] + fill.flush()
+    return gt, frames, out
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory):
+    return tmp_path_factory.mktemp("fit-start")
+
+
+@pytest.mark.parametrize(
+    ("script", "seed", "renderer"),
+    [("fist-only", 4501, "capsules"), ("point-only", 4502, "mesh")],
+)
+def test_a_hand_no_detection_starts_gets_joints_on_every_frame_near_the_truth(
+    root, script, seed, renderer
+):
+    gt, frames, out = _track(root, script, seed, renderer, NO_DETECTION)
+    assert [tf.t_s for tf in out] == [t for _, t in frames]
+    seen = [i for i, (res, _) in enumerate(frames) if res.pre is not None]
+    assert len(seen) >= 0.9 * len(frames)
+    posed = [i for i in seen if np.isfinite(out[i].model.joints).all()]
+    assert len(posed) >= 0.9 * len(seen)
+    started = [i for i in posed if not out[i].backward]
+    assert started and out[started[0]].model.status == "reinitialised"
+    assert "fitting the depth" in out[started[0]].model.note
+    err = np.array([np.linalg.norm(out[i].model.joints - gt.joints[i], axis=-1) for i in posed])
+    # the palm is placed: wrist and knuckles near the truth, not a pose anywhere on the blob
+    assert err[:, PALM].mean() * 1000 < 25.0, err[:, PALM].mean(axis=0) * 1000
+
+
+def test_without_the_fit_the_same_frames_get_no_joints(root):
+    params = ModelParams(min_fingers_for_detection=6, fit_start=False)
+    _, _, out = _track(root, "fist-only", 4501, "capsules", params)
+    assert all(tf.model.rotation is None for tf in out)
+
+
+def test_a_fit_that_explains_the_depth_worse_than_the_limit_starts_nothing(root):
+    params = ModelParams(min_fingers_for_detection=6, fit_start_max_cost_m=0.001)
+    _, _, out = _track(root, "fist-only", 4501, "capsules", params)
+    assert all(tf.model.rotation is None for tf in out)
