@@ -18,10 +18,14 @@ from tests.fuzz_targets import (
     valid_file,
 )
 
+# the same examples on every run: a mutated HDF5 file can make libhdf5 (2.0.0) loop for ever
+# inside its global heap reader, which no Python code can interrupt; CI must not hang on a
+# draw of it. bench/fuzz.py draws new examples for as long as it is given.
 FAST = settings(
     max_examples=25,
     deadline=None,
     database=None,
+    derandomize=True,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 
@@ -50,7 +54,7 @@ def pipeline():
     return FramePipeline(KINECT_V1, Params(), "right")
 
 
-@settings(max_examples=30, deadline=None, database=None)
+@settings(max_examples=30, deadline=None, database=None, derandomize=True)
 @given(depth=depth_images())
 def test_the_pipeline_on_any_depth_image_returns_a_frame_status(depth, pipeline):
     run_pipeline(pipeline, depth)

@@ -306,7 +306,9 @@ class ModelTracker:
         p = self.params
         self.last_fit = (float("nan"), float("nan"))
         reliable = self._reliable(res)
-        if self.template_weak and reliable:
+        # a fitted start's pose gives way to a detection only if that explains the depth as
+        # well (a fist's knuckles around a palm circle on the forearm look like fingers)
+        if self.template_weak and reliable and (not self.fitted or self._detection_explains(res)):
             self._init_from_detection(res)
             return "reinitialised", "template rebuilt from an open hand"
         pts = self._palm_now(res, self.rotation, self.position)
@@ -362,6 +364,16 @@ class ModelTracker:
                 return "reinitialised", note
             note += f"; {n_held} fingers fit the held pose, {n_det} the detection"
         return "held", note + "; global pose held"
+
+    def _detection_explains(self, res) -> bool:
+        """Whether the frame's detected pose agrees with the depth (`_fit_cost`) at least as
+        well as the tracked pose."""
+        seen = self._fit_frame(res)
+        if seen is None:
+            return True
+        rot, pos = self._detected(res, self.rotation)
+        held = self._fit_cost(res, self.rotation, self.position, seen)
+        return self._fit_cost(res, rot, pos, seen) <= held
 
     def _detected(self, res, prev_rotation: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """The frame's own detected pose (rotation, wrist position, camera m)."""
@@ -424,9 +436,10 @@ class ModelTracker:
         `fit_start_min_curl` to a fist), the best `fit_start_refine` refined by a local
         search, and those scored again with their fingers aligned to the candidates they
         fit and the others curled to fit the depth. None when even the best disagrees by
-        more than `fit_start_max_cost_m` (not a hand: a desk edge, an arm) or when the palm
-        circle is not of the calibrated size."""
-        from hpe_cli.model.explained_depth import rigid_fit_costs
+        more than `fit_start_max_cost_m` or leaves more than `fit_start_max_far_fraction` of
+        the hand's points farther than `fit_start_far_m` from the model (not a hand: a desk
+        edge, an arm, a lap), or when the palm circle is not of the calibrated size."""
+        from hpe_cli.model.explained_depth import model_capsules, rigid_fit_costs, surface_distance
 
         p, pre = self.params, res.pre
         if not p.fit_start or self.camera is None or res.seg is None:
@@ -505,12 +518,20 @@ class ModelTracker:
         rots, poss = place(np.array(found))
         best = min(
             (
-                (self._fit_cost(res, rot, pos, fit), rot.copy(), pos.copy())
+                (*self._fit_cost(res, rot, pos, fit, joints=True), rot.copy(), pos.copy())
                 for rot, pos in zip(rots, poss, strict=True)
             ),
             key=lambda b: b[0],
         )
-        return best if best[0] <= p.fit_start_max_cost_m else None
+        cost, joints, rot, pos = best
+        if cost > p.fit_start_max_cost_m:
+            return None
+        # a hand's points lie on the hand: a fit that leaves many far from it is on
+        # something else (an arm, a lap) that the curled model happens to cover in part
+        far = surface_distance(pts, *model_capsules(self.shape, pos + joints @ rot.T))
+        if np.mean(far > p.fit_start_far_m) > p.fit_start_max_far_fraction:
+            return None
+        return cost, rot, pos
 
     def _fit_frame(self, res) -> tuple[np.ndarray, tuple] | None:
         """What a fit compares a placement with: at most `fit_start_points` of the frame's
@@ -529,10 +550,11 @@ class ModelTracker:
 
         return pts, (pre.depth, pre.mask, project)
 
-    def _fit_cost(self, res, rot: np.ndarray, pos: np.ndarray, fit: tuple) -> float:
+    def _fit_cost(self, res, rot: np.ndarray, pos: np.ndarray, fit: tuple, joints: bool = False):
         """Both-way disagreement (m) of the model placed at (rot, pos) with the frame
         (`_fit_frame`), its fingers aligned to the candidates they fit and the others curled
-        (the thumb folded) to fit the depth."""
+        (the thumb folded) to fit the depth; with `joints`, also those joints (21, 3) m in the
+        hand frame."""
         from hpe_cli.model.explained_depth import rigid_fit_costs
 
         p = self.params
@@ -542,11 +564,13 @@ class ModelTracker:
         # a fist's knuckles may be taken for fingertips: also every finger curled to fit
         hidden, *_ = self._pose_chains(res, rot, pos, [None] * 5, tips, self.relaxed, gain=1.0)
         tol, miss, clip = p.hidden_depth_tolerance_m, p.hidden_miss_m, p.unexplained_clip_m
+        both, _ = forward_kinematics(self.shape, np.stack([angles, hidden]))
         costs = [
             rigid_fit_costs(self.shape, j, rot[None], pos[None], pts, *args, clip, tol, miss)[0]
-            for j in forward_kinematics(self.shape, np.stack([angles, hidden]))[0]
+            for j in both
         ]
-        return float(min(costs))
+        k = int(np.argmin(costs))
+        return (float(costs[k]), both[k]) if joints else float(costs[k])
 
     def _shifted(self, res, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
         """The wrist of a detected pose (rot, pos) moved along the hand's axis until its most

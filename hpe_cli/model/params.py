@@ -108,6 +108,8 @@ class ModelParams:
     fit_start_points: int = 300  # hand points compared with each placement, at most
     fit_start_refine: int = 3  # best placements of a coarse grid searched further
     fit_start_max_cost_m: float = 0.012  # a best fit disagreeing more is no hand (a desk edge)
+    fit_start_far_m: float = 0.02  # a hand point this far from the fitted model is not on it
+    fit_start_max_far_fraction: float = 0.15  # more of the points off the fit: no hand (an arm)
     fit_start_interval_s: float = 0.2  # frames tried for a fit start are this far apart
     fit_start_tries: int = 5  # frames tried for a fit start, the latest held first
     # with a previous pose, fewer tips leave the thumb's side to the previous palm normal

@@ -40,6 +40,10 @@ def test_the_real_recording_is_read_and_tracked(desk, tmp_path, run_hpe):
     assert r.returncode == 0, r.stderr
     assert "Traceback" not in r.stderr
     _check_track(out)
+    # the nearest hand-sized blob (0.52 m, bottom left) is an arm or a lap: no fingers that fit
+    # a hand, and a curled model fitted to its depth leaves a fifth of its points off it
+    with h5py.File(out) as f:
+        assert not np.isfinite(f["joints"][:]).any()
 
 
 @needs_fakenect

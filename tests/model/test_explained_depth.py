@@ -49,3 +49,65 @@ def test_a_mirrored_hand_explains_a_curled_hand_worse_than_the_hand_itself():
     own = unexplained_m(left, joints, pts, 0.03)
     other = unexplained_m(right, mirrored, pts, 0.03)
     assert own < 1e-9 and other > 0.005
+
+
+def _depth_image(shape, joints, camera_fx=400.0, size=(100, 100), z_bg=1.5):
+    """A depth image (m) of the model's capsules seen from the origin along +z, a hand mask
+    and the projection into it: each pixel's ray marched to the nearest capsule surface."""
+    h, w = size
+    cx, cy = w / 2, h / 2
+    vv, uu = np.mgrid[:h, :w]
+    rays = np.stack([(uu - cx) / camera_fx, (vv - cy) / camera_fx, np.ones_like(uu, float)], -1)
+    rays = rays.reshape(-1, 3)
+    a, b, r = model_capsules(shape, joints)
+    zs = np.linspace(0.5, 0.7, 81)
+    depth = np.full(len(rays), 0.0)
+    for z in zs:  # the first step that lands inside a capsule
+        d = surface_distance(rays * z, a, b, r)
+        hit = (d <= 0) & (depth == 0)
+        depth[hit] = z
+    depth = depth.reshape(h, w)
+    mask = depth > 0
+    depth[~mask] = z_bg
+
+    def project(q):
+        q = np.asarray(q, float)
+        return np.stack(
+            [camera_fx * q[..., 0] / q[..., 2] + cx, camera_fx * q[..., 1] / q[..., 2] + cy], -1
+        )
+
+    return depth, mask, project
+
+
+def test_a_placed_hand_disagrees_least_with_its_own_depth_where_it_is():
+    """rigid_fit_costs: of placements of one curled hand, the one at the hand's own pose
+    disagrees least (both ways) with the depth and the points that hand shows; moved 2 cm
+    along its axis, 3 cm toward the camera or turned 20° it disagrees more."""
+    from hpe_cli.model.explained_depth import rigid_fit_costs
+    from hpe_cli.model.rotations import matrix_of_rotvec
+
+    rng = np.random.default_rng(5)
+    shape = HandShape.default()
+    curl = np.zeros(20)
+    curl[4:] = np.tile(np.deg2rad([70, 0, 80, 53]), 4)  # a loose fist
+    local, _ = forward_kinematics(shape, curl)
+    rot = np.diag([1.0, -1.0, -1.0])  # fingers up, the palm toward the camera
+    pos = np.array([0.0, 0.04, 0.62])
+    joints = pos + local @ rot.T
+    depth, mask, project = _depth_image(shape, joints)
+    pts, *_ = _surface_points(shape, joints, rng, 300)
+    pts = pts[pts[:, 2] < np.median(pts[:, 2])]  # roughly the half toward the camera
+    turned = matrix_of_rotvec(np.array([0.0, 0.0, np.deg2rad(20)])) @ rot
+    rots = np.stack([rot, rot, rot, turned])
+    poss = np.stack([pos, pos + 0.02 * rot[:, 1], pos + [0.0, 0.0, -0.03], pos])
+    cost = rigid_fit_costs(shape, local, rots, poss, pts, depth, mask, project, 0.03, 0.006, 0.02)
+    assert cost[0] < 0.003, cost
+    assert (cost[1:] > cost[0] + 0.002).all(), cost
+    # one placement at a time gives the same costs as a batch
+    one = [
+        rigid_fit_costs(
+            shape, local, r[None], p[None], pts, depth, mask, project, 0.03, 0.006, 0.02
+        )[0]
+        for r, p in zip(rots, poss, strict=True)
+    ]
+    np.testing.assert_allclose(one, cost, rtol=0, atol=1e-12)
