@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hpe_cli.model.explained_depth import depth_disagreement_m
 from hpe_cli.model.hand_model import (
     ANGLE_LIMITS,
     CHAINS,
@@ -208,15 +209,10 @@ def depth_cost(
     c = chain_positions(shape, f, chains, rotation, position)  # (N, 4, 3): root … tip
     t = (np.arange(points_per_bone) + 1.0) / points_per_bone
     pts = c[:, :-1, None] + t[None, None, :, None] * (c[:, 1:, None] - c[:, :-1, None])
-    front = pts[..., 2] - shape.radii[f][None, :, None]  # (N, 3 bones, points_per_bone)
-    px = project(pts)
-    px = np.rint(np.where(np.isfinite(px), px, -1.0)).astype(np.int64)
-    h, w = mask.shape
-    inside = (px[..., 0] >= 0) & (px[..., 0] < w) & (px[..., 1] >= 0) & (px[..., 1] < h)
-    u, v = np.clip(px[..., 0], 0, w - 1), np.clip(px[..., 1], 0, h - 1)
-    on_hand = inside & mask[v, u] & (pts[..., 2] > 0)
-    ahead = depth_m[v, u] - front - tolerance_m
-    return np.where(on_hand, np.clip(ahead, 0.0, miss_m), miss_m).mean(axis=(1, 2))
+    radius = shape.radii[f][:, None]  # per bone, against (N, 3 bones, points_per_bone)
+    return depth_disagreement_m(
+        pts, radius, depth_m, mask, project, tolerance_m, miss_m, axis=(1, 2)
+    )
 
 
 def hidden_curl(

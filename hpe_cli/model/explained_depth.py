@@ -61,10 +61,12 @@ def depth_disagreement_m(
     project,
     tolerance_m: float,
     miss_m: float,
+    axis: int | tuple[int, ...] = -1,
 ) -> np.ndarray:
     """The other way round: how badly model surface points disagree with the depth image,
-    the mean (...,) m over the last but one axis of `samples` (..., S, 3) camera m, points on
-    capsule axes of `radius` (S,) m. A point projected (`project`: camera points → pixels of
+    the mean m over `axis` of the points (by default the last but one axis of `samples`
+    (..., S, 3) camera m), points on capsule axes of `radius` (S,) m (or any shape that
+    broadcasts against the points). A point projected (`project`: camera points → pixels of
     `depth_m`) off the hand `mask` costs `miss_m` (it would be seen there); on it, a surface
     more than `tolerance_m` in front of the observed depth costs that much (up to `miss_m`);
     one behind it is occluded and costs nothing (as alignment.depth_cost, for a whole hand)."""
@@ -76,7 +78,7 @@ def depth_disagreement_m(
     u, v = np.clip(px[..., 0], 0, w - 1), np.clip(px[..., 1], 0, h - 1)
     on_hand = inside & mask[v, u] & (samples[..., 2] > 0)
     ahead = depth_m[v, u] - front - tolerance_m
-    return np.where(on_hand, np.clip(ahead, 0.0, miss_m), miss_m).mean(axis=-1)
+    return np.where(on_hand, np.clip(ahead, 0.0, miss_m), miss_m).mean(axis=axis)
 
 
 def rigid_fit_costs(
