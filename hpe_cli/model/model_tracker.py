@@ -618,16 +618,6 @@ class ModelTracker:
                 note = f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
             else:
                 self._init_from_detection(res)
-                # a fist's knuckles around a palm circle on the forearm look like fingers:
-                # a fit that explains the depth clearly better takes the start instead
-                start = self._fit_start(res) if p.fit_start_competes else None
-                seen = self._fit_frame(res) if start is not None else None
-                if seen is not None:
-                    detected = self._fit_cost(res, self.rotation, self.position, seen)
-                    if start[0] < detected - p.fit_start_margin_m:
-                        self._init_pose(res, start[1], start[2], fitted=True)
-                        fitted = True
-                        note = f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
             status = "reinitialised"
         else:
             dt = (

@@ -89,8 +89,7 @@ class ModelParams:
     palm_normal_neighbours: int = 24  # template normals fit at most this many neighbours
     min_fingers_for_detection: int = 3  # fewer tips: the detected pose is not trusted
     # frames held for tracking backward that no detection started (a fist, a pointing hand)
-    # start by fitting the model, its unseen fingers curled, to the depth (and a detected
-    # start is fitted too, the better of the two taking it): the detected
+    # start by fitting the model, its unseen fingers curled, to the depth: the detected
     # orientation turned about the palm normal and the hand's axis, moved along the axis and
     # away from the camera; the placement that agrees best with the depth both ways wins
     fit_start: bool = True  # start the model on a fist or a pointing hand by fitting the depth
@@ -112,8 +111,6 @@ class ModelParams:
     fit_start_far_m: float = 0.02  # a hand point this far from the fitted model is not on it
     fit_start_max_far_fraction: float = 0.15  # more of the points off the fit: no hand (an arm)
     fit_start_interval_s: float = 0.2  # frames tried for a fit start are this far apart
-    fit_start_competes: bool = True  # a fresh detected start is also fitted; the better wins
-    fit_start_margin_m: float = 0.002  # a fit replaces a detected start only this much better
     fit_start_tries: int = 5  # frames tried for a fit start, the latest held first
     # with a previous pose, fewer tips leave the thumb's side to the previous palm normal
     min_fingers_for_thumb_side: int = 4  # tips needed for the thumb to set the palm's side

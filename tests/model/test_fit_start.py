@@ -19,8 +19,8 @@ PALM = [0, *(TIP_JOINTS[1:] - 3)]  # the wrist and the MCPs of index … little
 NO_DETECTION = ModelParams(min_fingers_for_detection=6)
 
 
-def _track(root, script: str, seed: int, renderer: str, params: ModelParams, distance_m=0.6):
-    cap_dir = root / f"{script}-{renderer}-{seed}-{distance_m}"
+def _track(root, script: str, seed: int, renderer: str, params: ModelParams):
+    cap_dir = root / f"{script}-{renderer}-{seed}"
     if not cap_dir.exists():  # rendered once per module
         write_synthetic(
             cap_dir,
@@ -28,7 +28,7 @@ def _track(root, script: str, seed: int, renderer: str, params: ModelParams, dis
             seed=seed,
             anatomy="random",
             renderer=renderer,
-            distance_m=distance_m,
+            distance_m=0.6,
             fps=10.0,
             wall=False,
         )
@@ -78,20 +78,3 @@ def test_a_fit_that_explains_the_depth_worse_than_the_limit_starts_nothing(root)
     params = ModelParams(min_fingers_for_detection=6, fit_start_max_cost_m=0.001)
     _, _, out = _track(root, "fist-only", 4501, "capsules", params)
     assert all(tf.model.rotation is None for tf in out)
-
-
-def test_a_fit_takes_a_fists_start_from_knuckles_that_looked_like_fingers(root):
-    """A fist at 0.5 m whose knuckles give the detection three stretched fingers: its
-    detected start is also fitted, and the fit, which explains the depth better, places the
-    palm nearer the truth than the detection does."""
-    err = {}
-    for competes in (True, False):
-        params = ModelParams(fit_start_competes=competes)
-        gt, frames, out = _track(root, "fist-only", 8000, "capsules", params, 0.5)
-        posed = [i for i, tf in enumerate(out) if np.isfinite(tf.model.joints).all()]
-        assert len(posed) >= 0.9 * len(frames)
-        e = [np.linalg.norm(out[i].model.joints - gt.joints[i], axis=-1)[PALM] for i in posed]
-        err[competes] = float(np.mean(e)) * 1000
-        if competes:
-            assert any("fitting the depth" in tf.model.note for tf in out)
-    assert err[True] < 25.0 and err[True] < err[False] - 5.0, err
