@@ -110,11 +110,8 @@ def rigid_fit_costs(
     for k in range(0, len(rotations), chunk):
         rot, pos = rotations[k : k + chunk], positions[k : k + chunk]
         local = np.einsum("nj,kji->kni", points, rot) - np.einsum("kj,kji->ki", pos, rot)[:, None]
-        ab = b - a
-        ap = local[:, :, None, :] - a[None, None]  # (k, N, M, 3)
-        tt = np.clip((ap * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0.0, 1.0)
-        d = np.linalg.norm(ap - tt[..., None] * ab, axis=-1) - r
-        near = np.minimum(np.maximum(d.min(axis=2), 0.0), clip_m).mean(axis=1)
+        d = surface_distance(local.reshape(-1, 3), a, b, r).reshape(len(rot), -1)
+        near = np.minimum(d, clip_m).mean(axis=1)
         cam = np.einsum("kij,sj->ksi", rot, samples) + pos[:, None]
         far = depth_disagreement_m(cam, s_r, depth_m, mask, project, tolerance_m, miss_m)
         out[k : k + chunk] = near + far

@@ -73,14 +73,6 @@ def _extended(
     return np.concatenate([path, more]), np.concatenate([arc, arc[-1] + s])
 
 
-def _turned(base: np.ndarray, axis: int, angles: np.ndarray) -> np.ndarray:
-    """Rotations (K, 3, 3) by `angles` (K,) rad about column `axis` of `base` (Rodrigues)."""
-    k = base[:, axis]
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    a = np.asarray(angles, dtype=np.float64)[:, None, None]
-    return np.eye(3) + np.sin(a) * kx + (1.0 - np.cos(a)) * (kx @ kx)
-
-
 @dataclass
 class ModelFrame:
     """The model in one frame (camera coordinates, metres, radians)."""
@@ -440,6 +432,7 @@ class ModelTracker:
         the hand's points farther than `fit_start_far_m` from the model (not a hand: a desk
         edge, an arm, a lap), or when the palm circle is not of the calibrated size."""
         from hpe_cli.model.explained_depth import model_capsules, rigid_fit_costs, surface_distance
+        from hpe_cli.model.rotations import matrices_about
 
         p, pre = self.params, res.pre
         if not p.fit_start or self.camera is None or res.seg is None:
@@ -461,7 +454,7 @@ class ModelTracker:
         def place(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             """Placements (rotations, wrists) of q (K, 4): turn about the palm normal and
             about the hand's axis (rad), shift along the axis and depth behind the surface."""
-            rot = _turned(base, 2, q[:, 0]) @ _turned(base, 1, q[:, 1]) @ base
+            rot = matrices_about(base[:, 2], q[:, 0]) @ matrices_about(base[:, 1], q[:, 1]) @ base
             pc = pre.palm_center + q[:, 2:3] * rot[:, :, 1] + q[:, 3:4] * ray
             return rot, pc - rot @ mpc
 
@@ -537,18 +530,23 @@ class ModelTracker:
         """What a fit compares a placement with: at most `fit_start_points` of the frame's
         hand points (N, 3) m, and (depth, mask, project) of its hand crop; None with fewer
         points than `min_palm_points`."""
-        p, cam, pre = self.params, self.camera, res.pre
+        p, pre = self.params, res.pre
         pts = np.asarray(res.seg.points, dtype=np.float64)
         if len(pts) < p.min_palm_points:
             return None
         if len(pts) > p.fit_start_points:
             pts = pts[:: -(-len(pts) // p.fit_start_points)]
-        origin = np.array(pre.roi[:2], dtype=np.float64)
+        return pts, (pre.depth, pre.mask, self._crop_projection(res))
+
+    def _crop_projection(self, res):
+        """Camera points (..., 3) m → pixels (..., 2) of the frame's hand crop (`pre.roi`)."""
+        cam = self.camera
+        origin = np.array(res.pre.roi[:2], dtype=np.float64)
 
         def project(q: np.ndarray) -> np.ndarray:
             return cam.project(q) - origin
 
-        return pts, (pre.depth, pre.mask, project)
+        return project
 
     def _fit_cost(self, res, rot: np.ndarray, pos: np.ndarray, fit: tuple, joints: bool = False):
         """Both-way disagreement (m) of the model placed at (rot, pos) with the frame
@@ -608,7 +606,6 @@ class ModelTracker:
         fresh = self.template is None
         fitted = False
         if fresh:
-            start = None
             if not self._could_start(res):
                 start = self._fit_start(res) if self._fit_now else None
                 if start is None:
@@ -768,8 +765,8 @@ class ModelTracker:
     ) -> np.ndarray:
         """Chain angles (4,) of finger f, seen in no path, curled (the thumb folded) to fit
         the frame's depth."""
-        p, cam, pre = self.params, self.camera, res.pre
-        origin = np.array(pre.roi[:2], dtype=np.float64)
+        p, pre = self.params, res.pre
+        project = self._crop_projection(res)
         if f == 0:
             folded = np.deg2rad(
                 [p.thumb_fold_cmc_flex_deg, p.thumb_fold_mcp_flex_deg, p.thumb_fold_ip_flex_deg]
@@ -781,7 +778,7 @@ class ModelTracker:
                 pos,
                 pre.depth,
                 pre.mask,
-                lambda q: cam.project(q) - origin,
+                project,
                 folded,
                 (np.deg2rad(p.thumb_fold_min_abd_deg), np.deg2rad(p.thumb_fold_max_abd_deg)),
                 p.thumb_fold_steps,
@@ -800,7 +797,7 @@ class ModelTracker:
             pos,
             pre.depth,
             pre.mask,
-            lambda q: cam.project(q) - origin,
+            project,
             p.hidden_curl_steps,
             p.hidden_depth_tolerance_m,
             p.hidden_miss_m,

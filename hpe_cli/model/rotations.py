@@ -1,5 +1,6 @@
 """One rotation at a time between a 3 × 3 matrix and a unit quaternion, without SciPy's
-per-call overhead (SciPy's `Rotation` costs about 0.1 ms a call, several a frame)."""
+per-call overhead (SciPy's `Rotation` costs about 0.1 ms a call, several a frame); and many
+turns about one axis at once."""
 
 from __future__ import annotations
 
@@ -58,4 +59,13 @@ def matrix_of_rotvec(v: np.ndarray) -> np.ndarray:
     return matrix_of_xyzw(np.array([*(v * scale), math.cos(angle / 2)]), normalise=False)
 
 
-__all__ = ["matrix_of_rotvec", "matrix_of_xyzw", "quaternion_xyzw"]
+def matrices_about(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rotation matrices (K, 3, 3) by `angles` (K,) rad about the unit `axis` (3,)
+    (Rodrigues' formula)."""
+    k = np.asarray(axis, dtype=np.float64)
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    a = np.asarray(angles, dtype=np.float64)[:, None, None]
+    return np.eye(3) + np.sin(a) * kx + (1.0 - np.cos(a)) * (kx @ kx)
+
+
+__all__ = ["matrices_about", "matrix_of_rotvec", "matrix_of_xyzw", "quaternion_xyzw"]
