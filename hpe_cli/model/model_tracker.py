@@ -734,14 +734,21 @@ class ModelTracker:
             off = np.abs(angles[3::4] - COUPLING * angles[2::4])
             partial[1:] |= off[1:] > np.deg2rad(p.knuckle_coupling_deg)
             # a knuckle stands out in front of the palm; a path end in the palm's plane is a
-            # stretched finger's whose chain the pose misplaces
+            # stretched finger's whose chain the pose misplaces, unless it lies no farther
+            # from its root than a PIP: a curled finger's PIP is one proximal phalanx from
+            # its MCP whatever the flexion, and a tip that close is curled into the palm
             with np.errstate(invalid="ignore"):
                 local = ((tips - pos) @ rot) @ self.shape.mirror
-                partial &= local[:, 2] < -(0.5 * self.shape.palm_thickness + p.knuckle_front_m)
+                bones = self.shape.bones
+                reach = np.linalg.norm(local - self.shape.roots, axis=1)
+                pip = reach <= bones[:, 0] + p.knuckle_pip_middle_fraction * bones[:, 1]
+                pip &= p.pip_knuckles
+                pip[0] = False  # the thumb's first bone is its metacarpal
+                front = local[:, 2] < -(0.5 * self.shape.palm_thickness + p.knuckle_front_m)
+                partial &= front | pip
                 # a knuckle lies within its chain's reach without the last bone (a thumb's IP,
                 # a finger's PIP or DIP); a path end farther out is a tip after all
-                reach = np.linalg.norm(local - self.shape.roots, axis=1)
-                knuckle = partial & (reach <= self.shape.bones[:, :2].sum(axis=1))
+                knuckle = partial & (reach <= bones[:, :2].sum(axis=1))
             knuckles = tips[knuckle]
             tips = np.where(partial[:, None], np.nan, tips)
         else:

@@ -124,6 +124,10 @@ class ModelParams:
     partial_path_tips: bool = False  # report the end of a path shorter than the chain as a tip
     knuckle_coupling_deg: float = 45.0  # a path's DIP this far off 2/3 of its PIP ends on a knuckle
     knuckle_front_m: float = 0.017  # a knuckle stands this far in front of the palm's inner surface
+    # a path end no farther from its MCP than the PIP is (the proximal phalanx, plus this
+    # fraction of the middle one) is the PIP of a curled finger (a claw's), wherever it lies
+    pip_knuckles: bool = True  # a path end within a PIP's reach of its MCP is a knuckle
+    knuckle_pip_middle_fraction: float = 0.5  # PIP reach: proximal phalanx + this × middle
     same_tip_m: float = 0.01  # a pipeline tip this close to a reported one is already reported
     max_palm_radius_change: float = 0.2  # a (re)start needs the calibrated palm radius ±20 %
     # a frame where the pipeline finds no hand, but a blob where the hand was (an edge-on palm

@@ -288,3 +288,50 @@ def test_stretched_fingers_held_together_keep_their_tips_with_the_thumb_folded(t
             kept[name] = float(near(f["fingertips"][:][together])[found].mean())
     assert kept["cut"] >= 0.8, kept
     assert kept["whole"] <= 0.4, kept
+
+
+CLAW = """fps = 30
+[[key]]
+t = 0.0
+pose = "open"
+[[key]]
+t = 0.5
+pose = "open"
+[[key]]
+t = 1.0
+pose = "claw"
+[[key]]
+t = 1.6
+pose = "claw"
+rotate = [0, 15, -5]
+[[key]]
+t = 2.2
+pose = "claw"
+"""
+
+
+@pytest.mark.parametrize("renderer", ["capsules", "mesh"])
+def test_a_claws_bent_knuckles_are_not_reported_as_fingertips(tmp_path, run_hpe, renderer):
+    """A claw's fingers end their paths at the PIPs, which stand little in front of the palm:
+    such a path end lies one proximal phalanx from its MCP, no farther than a PIP can, so it
+    is a knuckle. A random hand, calibrated on its open start: at most 0.2 false tips per
+    frame, where reporting those ends gives more than twice as many, and the extended tips
+    still found."""
+    script = tmp_path / "claw.toml"
+    script.write_text(CLAW)
+    cap = _synth(
+        run_hpe, tmp_path, renderer, "--script", str(script), "--seed", "3611", "--out-fps",
+        "10", "--anatomy", "random", "--renderer", renderer, "--distance", "0.7",
+    )  # fmt: skip
+    params = tmp_path / "pip-off.toml"
+    params.write_text("[model]\npip_knuckles = false\n")
+    tips = {}
+    for name, extra in (("pip", []), ("off", ["--params", str(params)])):
+        out = tmp_path / f"{renderer}-{name}.h5"
+        r = run_hpe("track", str(cap), "-o", str(out), "-q", *extra)
+        assert r.returncode == 0, r.stderr
+        r = run_hpe("evaluate", str(out), str(cap / "ground_truth.h5"), "--json")
+        tips[name] = json.loads(r.stdout)["fingertips"]
+    assert tips["pip"]["false_tips_per_frame"] <= 0.2, tips["pip"]
+    assert tips["off"]["false_tips_per_frame"] > 2 * tips["pip"]["false_tips_per_frame"], tips
+    assert tips["pip"]["identity_free"]["recall_extended"] >= 0.95, tips["pip"]
