@@ -90,14 +90,68 @@ def find_defects(
     gap[depth_m < params.min_defect_depth_m] = -1
     webs = np.full((4, 2), np.nan)
     wd = np.zeros(4)
+    hull_px = cnt[hull.reshape(-1), 0].astype(np.float32)
+    inside_m = (
+        np.array(
+            [
+                cv2.pointPolygonTest(hull_px, (float(t[0] - off[0]), float(t[1] - off[1])), True)
+                if np.isfinite(t).all()
+                else np.inf
+                for t in tips_px
+            ]
+        )
+        / px_per_m
+    )
+    typical = float(np.median(inside_m))  # a tip lies about a finger's radius inside
     for g in range(4):
         hit = np.flatnonzero(gap == g)
         if hit.size:
             k = hit[np.argmax(depth_m[hit])]
             webs[g], wd[g] = ends[k, 2], depth_m[k]
+        elif max(inside_m[g], inside_m[g + 1]) - typical <= params.max_tip_inside_hull_m:
+            # the hull skipped one of the two tips, and only just (a stretched finger looks
+            # shorter than its neighbours in a tilted or far hand; a bent one lies deep inside)
+            webs[g], wd[g] = _gap_below_chord(cnt[:, 0] + off, tips_px, g, px_per_m)
+            if wd[g] < params.min_defect_depth_m:
+                webs[g] = np.nan
     if np.isnan(webs).any():
         return None
     return Defect(webs, wd, cnt[hull.reshape(-1), 0].astype(np.float64) + off)
+
+
+def _gap_below_chord(
+    contour_px: np.ndarray, tips_px: np.ndarray, g: int, px_per_m: float
+) -> tuple[np.ndarray, float]:
+    """The gap between fingers g and g + 1 where the convex hull skips a fingertip (a finger
+    shorter in the image than both its neighbours' line, as a tilted hand or one far away
+    shows it): the contour point (u, v) between the two tips' nearest contour points, on the
+    run that passes no other tip, farthest from the chord between the tips, and that depth (m);
+    NaNs and 0 without one."""
+    none = (np.full(2, np.nan), 0.0)
+    a, b = tips_px[g], tips_px[g + 1]
+    if not (np.isfinite(a).all() and np.isfinite(b).all()) or len(contour_px) < 3:
+        return none
+    n = len(contour_px)
+    near = np.full(len(tips_px), -1)
+    seen = np.isfinite(tips_px).all(axis=1)
+    d = np.linalg.norm(contour_px[None] - tips_px[seen][:, None], axis=-1)
+    near[seen] = d.argmin(axis=1)
+    ia, ib = near[g], near[g + 1]
+    others = near[seen & (np.arange(len(tips_px)) != g) & (np.arange(len(tips_px)) != g + 1)]
+    forward = (np.arange(ia, ia + ((ib - ia) % n) + 1)) % n
+    backward = (np.arange(ib, ib + ((ia - ib) % n) + 1)) % n
+    runs = [r for r in (forward, backward) if not np.isin(others, r).any()]
+    if not runs:
+        return none
+    run = min(runs, key=len)
+    chord = b - a
+    length = float(np.linalg.norm(chord))
+    if length == 0.0:
+        return none
+    rel = contour_px[run] - a
+    depth = np.abs(rel[:, 0] * chord[1] - rel[:, 1] * chord[0]) / length
+    k = int(np.argmax(depth))
+    return contour_px[run[k]].astype(np.float64), float(depth[k] / px_per_m)
 
 
 def _path_entry(path: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray | None:

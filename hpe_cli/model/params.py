@@ -14,6 +14,9 @@ from dataclasses import asdict, dataclass
 class ModelParams:
     # calibration (§2.5)
     min_defect_depth_m: float = 0.012  # a finger gap's convexity defect is at least this deep
+    # a fingertip the hull skips is a stretched finger's (its gaps are looked for below the
+    # line between the tips) if it lies at most this much deeper inside the hull than most
+    max_tip_inside_hull_m: float = 0.01  # a skipped tip this close to the hull is stretched
     thumb_mcp_palm_ratio: float = 1.35  # thumb MCP: this × inscribed palm radius from its centre
     # a stretched thumb's tip lies about 2.5 palm radii from the palm centre in the palm's
     # plane, one folded across the palm about 1.3

@@ -159,3 +159,45 @@ def test_a_claw_or_a_folded_thumb_does_not_calibrate(tmp_path, pose, why):
     import re
 
     assert not why or any(re.search(why, c.reason) for c in cals), [c.reason for c in cals]
+
+
+def _drawn_hand(middle_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """A silhouette (ROI mask) of a palm and five straight fingers 14 px wide, their tips
+    (5, 2) px thumb … little, the middle finger `middle_px` long; the gaps between the
+    fingers reach down to the palm's top edge at v = 120."""
+    import cv2
+
+    mask = np.zeros((240, 240), np.uint8)
+    cv2.rectangle(mask, (70, 120), (170, 200), 1, -1)
+    bases = [(75, 175), (80, 125), (106, 125), (132, 125), (158, 125)]
+    dirs = np.array([[-0.8, -0.6], [-0.25, -1.0], [-0.05, -1.0], [0.12, -1.0], [0.3, -1.0]])
+    lengths = [50.0, 70.0, middle_px, 72.0, 55.0]
+    tips = []
+    for (u, v), d, n in zip(bases, dirs, lengths, strict=True):
+        d = d / np.linalg.norm(d)
+        end = (int(round(u + d[0] * n)), int(round(v + d[1] * n)))
+        cv2.line(mask, (u, v), end, 1, 14)
+        tips.append(np.array(end, np.float64) - 4.0 * d)  # a tip a little inside the end
+    return mask.astype(bool), np.array(tips)
+
+
+@pytest.mark.parametrize("middle_px", [72.0, 64.0])
+def test_every_finger_gap_is_found_even_where_the_hull_skips_a_fingertip(middle_px):
+    """The convexity defects give one gap per pair of adjacent fingers while every fingertip
+    is a corner of the hull; a middle finger shorter than its neighbours' line (a tilted hand,
+    a far one) is not, and the gaps beside it are the deepest contour points below the line
+    between each pair of tips. Both ways the four webs lie at the foot of their gaps."""
+    from hpe_cli.model.calibration import find_defects
+
+    mask, tips = _drawn_hand(middle_px)
+    px_per_m = 1000.0  # 1 mm a pixel
+    d = find_defects(mask, (0, 0), tips, px_per_m, ModelParams())
+    assert d is not None
+    # each web at the palm's top edge between its two fingers' bases, within a few pixels
+    assert np.all(np.abs(d.webs_px[1:, 1] - 120) <= 6), d.webs_px
+    between = np.array([93.0, 119.0, 145.0])
+    assert np.all(np.abs(d.webs_px[1:, 0] - between) <= 8), d.webs_px
+    if middle_px < 70:
+        # without the search below the line the gaps beside the middle finger are missed
+        strict = ModelParams(max_tip_inside_hull_m=0.0)
+        assert find_defects(mask, (0, 0), tips, px_per_m, strict) is None
