@@ -323,12 +323,14 @@ def test_a_claws_bent_knuckles_are_not_reported_as_fingertips(tmp_path, run_hpe,
         run_hpe, tmp_path, renderer, "--script", str(script), "--seed", "3611", "--out-fps",
         "10", "--anatomy", "random", "--renderer", renderer, "--distance", "0.7",
     )  # fmt: skip
+    prof = tmp_path / "claw.json"
+    assert run_hpe("calibrate", str(cap), "-o", str(prof), "-q").returncode == 0
     params = tmp_path / "pip-off.toml"
     params.write_text("[model]\npip_knuckles = false\n")
     tips = {}
     for name, extra in (("pip", []), ("off", ["--params", str(params)])):
         out = tmp_path / f"{renderer}-{name}.h5"
-        r = run_hpe("track", str(cap), "-o", str(out), "-q", *extra)
+        r = run_hpe("track", str(cap), "-o", str(out), "-q", "--profile", str(prof), *extra)
         assert r.returncode == 0, r.stderr
         r = run_hpe("evaluate", str(out), str(cap / "ground_truth.h5"), "--json")
         tips[name] = json.loads(r.stdout)["fingertips"]
