@@ -29,7 +29,8 @@ demo: setup
 	@echo "profile: $(OUT)/user.json, poses: $(OUT)/gestures.h5, pictures: $(OUT)/gestures-render/, animation: $(OUT)/gestures.bvh"
 
 test: setup lint
-	$(BIN)/python -m pytest -q
+	# one worker per core, each test file on one worker (its module fixtures computed once)
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 lint: $(VENV)/.installed
 	$(BIN)/ruff check hpe_cli tests bench
