@@ -179,14 +179,18 @@ def test_a_fist_reports_no_knuckles_as_fingertips(tmp_path, run_hpe):
     assert tips["identity_free"]["recall_extended"] >= 0.95, tips
 
 
-PINCH = """fps = 30
+# half a second of an open hand to calibrate on, then the gesture
+OPEN_START = """fps = 30
 [[key]]
 t = 0.0
 pose = "open"
 [[key]]
 t = 0.5
 pose = "open"
-[[key]]
+"""
+PINCH = (
+    OPEN_START
+    + """[[key]]
 t = 1.0
 pose = "pinch"
 [[key]]
@@ -207,6 +211,7 @@ little_mcp_flex = 85
 little_pip_flex = 100
 little_dip_flex = 65
 """
+)
 
 
 def test_a_pinch_reports_no_thumb_knuckle_as_a_fingertip(tmp_path, run_hpe):
@@ -290,14 +295,9 @@ def test_stretched_fingers_held_together_keep_their_tips_with_the_thumb_folded(t
     assert kept["whole"] <= 0.4, kept
 
 
-CLAW = """fps = 30
-[[key]]
-t = 0.0
-pose = "open"
-[[key]]
-t = 0.5
-pose = "open"
-[[key]]
+CLAW = (
+    OPEN_START
+    + """[[key]]
 t = 1.0
 pose = "claw"
 [[key]]
@@ -308,6 +308,7 @@ rotate = [0, 15, -5]
 t = 2.2
 pose = "claw"
 """
+)
 
 
 @pytest.mark.parametrize("renderer", ["capsules", "mesh"])
