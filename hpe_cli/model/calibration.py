@@ -116,7 +116,7 @@ def find_defects(
                 webs[g] = np.nan
     if np.isnan(webs).any():
         return None
-    return Defect(webs, wd, cnt[hull.reshape(-1), 0].astype(np.float64) + off)
+    return Defect(webs, wd, hull_px.astype(np.float64) + off)
 
 
 def _gap_below_chord(
