@@ -15,7 +15,8 @@ from hpe_cli.pipeline.params import Params
 class Preprocessed:
     """The hand in a region of interest. Pixel coordinates are full-image (u, v).
 
-    `roi` (u0, v0, u1, v1); `mask` (ROI) the hand after the forearm cut, closed;
+    `roi` (u0, v0, u1, v1); `mask` (ROI) the depth-thresholded hand after the forearm cut
+    (not closed: the closed silhouette only places the palm circle and the forearm axis);
     `depth` (ROI) metres; palm centre as pixel, surface point and mid-plane point (m);
     `palm_radius_m`; carpus pixel and point (m); `forearm_dir` unit pixel vector.
     """
