@@ -179,28 +179,33 @@ def test_a_fist_reports_no_knuckles_as_fingertips(tmp_path, run_hpe):
     assert tips["identity_free"]["recall_extended"] >= 0.95, tips
 
 
-# half a second of an open hand to calibrate on, then the gesture
-OPEN_START = """fps = 30
+def _open_then(pose: str, rotate: str) -> str:
+    """A pose script: half a second of an open hand to calibrate on, then `pose` held, turned
+    by `rotate` (TOML degrees) on the way, and held again (its last key last, to take a
+    `[key.angles]` table appended to it)."""
+    return f"""fps = 30
 [[key]]
 t = 0.0
 pose = "open"
 [[key]]
 t = 0.5
 pose = "open"
-"""
-PINCH = (
-    OPEN_START
-    + """[[key]]
+[[key]]
 t = 1.0
-pose = "pinch"
+pose = "{pose}"
 [[key]]
 t = 1.6
-pose = "pinch"
-rotate = [0, -15, 5]
+pose = "{pose}"
+rotate = {rotate}
 [[key]]
 t = 2.2
-pose = "pinch"
-[key.angles]  # the other fingers curled into the palm
+pose = "{pose}"
+"""
+
+
+PINCH = (
+    _open_then("pinch", "[0, -15, 5]")
+    + """[key.angles]  # the other fingers curled into the palm
 middle_mcp_flex = 85
 middle_pip_flex = 100
 middle_dip_flex = 65
@@ -295,20 +300,7 @@ def test_stretched_fingers_held_together_keep_their_tips_with_the_thumb_folded(t
     assert kept["whole"] <= 0.4, kept
 
 
-CLAW = (
-    OPEN_START
-    + """[[key]]
-t = 1.0
-pose = "claw"
-[[key]]
-t = 1.6
-pose = "claw"
-rotate = [0, 15, -5]
-[[key]]
-t = 2.2
-pose = "claw"
-"""
-)
+CLAW = _open_then("claw", "[0, 15, -5]")
 
 
 @pytest.mark.parametrize("renderer", ["capsules", "mesh"])
