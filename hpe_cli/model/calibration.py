@@ -103,6 +103,12 @@ def find_defects(
         / px_per_m
     )
     typical = float(np.median(inside_m))  # a tip lies about a finger's radius inside
+    contour_px = cnt[:, 0] + off
+    seen = np.isfinite(tips_px).all(axis=1)
+    near_tip = np.full(len(tips_px), -1)  # each tip's nearest contour point (index)
+    if seen.any():
+        dist = np.linalg.norm(contour_px[None] - tips_px[seen][:, None], axis=-1)
+        near_tip[seen] = dist.argmin(axis=1)
     for g in range(4):
         hit = np.flatnonzero(gap == g)
         if hit.size:
@@ -111,7 +117,7 @@ def find_defects(
         elif max(inside_m[g], inside_m[g + 1]) - typical <= params.max_tip_inside_hull_m:
             # the hull skipped one of the two tips, and only just (a stretched finger looks
             # shorter than its neighbours in a tilted or far hand; a bent one lies deep inside)
-            webs[g], wd[g] = _gap_below_chord(cnt[:, 0] + off, tips_px, g, px_per_m)
+            webs[g], wd[g] = _gap_below_chord(contour_px, tips_px, near_tip, g, px_per_m)
             if wd[g] < params.min_defect_depth_m:
                 webs[g] = np.nan
     if np.isnan(webs).any():
@@ -120,24 +126,22 @@ def find_defects(
 
 
 def _gap_below_chord(
-    contour_px: np.ndarray, tips_px: np.ndarray, g: int, px_per_m: float
+    contour_px: np.ndarray, tips_px: np.ndarray, near_tip: np.ndarray, g: int, px_per_m: float
 ) -> tuple[np.ndarray, float]:
     """The gap between fingers g and g + 1 where the convex hull skips a fingertip (a finger
     shorter in the image than both its neighbours' line, as a tilted hand or one far away
-    shows it): the contour point (u, v) between the two tips' nearest contour points, on the
-    run that passes no other tip, farthest from the chord between the tips, and that depth (m);
-    NaNs and 0 without one."""
+    shows it): the contour point (u, v) between the two tips' nearest contour points
+    (`near_tip`, contour indices, −1 for a tip not found), on the run that passes no other
+    tip, farthest from the chord between the tips, and that depth (m); NaNs and 0 without
+    one."""
     none = (np.full(2, np.nan), 0.0)
     a, b = tips_px[g], tips_px[g + 1]
-    if not (np.isfinite(a).all() and np.isfinite(b).all()) or len(contour_px) < 3:
+    if near_tip[g] < 0 or near_tip[g + 1] < 0 or len(contour_px) < 3:
         return none
     n = len(contour_px)
-    near = np.full(len(tips_px), -1)
-    seen = np.isfinite(tips_px).all(axis=1)
-    d = np.linalg.norm(contour_px[None] - tips_px[seen][:, None], axis=-1)
-    near[seen] = d.argmin(axis=1)
-    ia, ib = near[g], near[g + 1]
-    others = near[seen & (np.arange(len(tips_px)) != g) & (np.arange(len(tips_px)) != g + 1)]
+    ia, ib = near_tip[g], near_tip[g + 1]
+    others = np.delete(near_tip, [g, g + 1])
+    others = others[others >= 0]
     forward = (np.arange(ia, ia + ((ib - ia) % n) + 1)) % n
     backward = (np.arange(ib, ib + ((ia - ib) % n) + 1)) % n
     runs = [r for r in (forward, backward) if not np.isin(others, r).any()]
