@@ -571,11 +571,16 @@ def average_profile(
     source: str = "",
 ) -> Profile:
     """A profile for a capture with no calibration frame: the average adult hand (model/
-    anatomy.py), each finger scaled by how far its tip reaches from the palm centre where it
-    is stretched (its path bends less than `bent_finger_deg` / 2; the `stretched_length_percentile`
-    of those frames), the fingers never seen stretched by the median of the others, or by the
-    palm's inscribed radius against the average hand's breadth when no finger is; the scale
-    kept within `min_average_scale` … `max_average_scale`."""
+    anatomy.py) scaled to what the capture shows.
+
+    Each finger is scaled by how far its tip reaches from the palm centre where it is
+    stretched: its path bends less than `bent_finger_deg` / 2 and its tip reaches at least
+    `min_stretched_reach_ratio` of the average hand's (a curled finger's knuckle, or a thumb
+    folded over a fist, reaches less than any adult's stretched finger); the
+    `stretched_length_percentile` of those frames. The hand's scale, for the fingers never
+    seen stretched, is the median of those fingers' scales and of the palm's inscribed
+    radius against the average hand's breadth (one vote among them: a fist shows no
+    finger, a pointing hand one); all kept within `min_average_scale` … `max_average_scale`."""
     from hpe_cli.model.anatomy import AVERAGE_HAND_BREADTH_MM
 
     reach = _average_tip_reach()
@@ -583,23 +588,24 @@ def average_profile(
     per_finger = np.full(5, np.nan)
     counts = np.zeros(5, int)
     for f in range(5):
-        r = [
-            np.linalg.norm(c.tips[f] - c.palm_center) / reach[f]
-            for c in seen
-            if np.isfinite(c.tips[f]).all()
-            and (f == 0 or c.bends_deg[f] < 0.5 * params.bent_finger_deg)
-        ]
+        r = np.array(
+            [
+                np.linalg.norm(c.tips[f] - c.palm_center) / reach[f]
+                for c in seen
+                if np.isfinite(c.tips[f]).all() and c.bends_deg[f] < 0.5 * params.bent_finger_deg
+            ]
+        )
+        r = r[r >= params.min_stretched_reach_ratio]
         counts[f] = len(r)
         if len(r) >= params.min_average_frames:
             per_finger[f] = np.percentile(r, params.stretched_length_percentile)
     lo, hi = params.min_average_scale, params.max_average_scale
-    if np.isfinite(per_finger).any():
-        hand_scale = float(np.median(per_finger[np.isfinite(per_finger)]))
-        cue = "stretched fingers"
-    elif seen:
+    measured = per_finger[np.isfinite(per_finger)]
+    if seen:
         palm_r = float(np.median([c.palm_radius_m for c in seen]))
-        hand_scale = palm_r / (0.5 * 0.001 * AVERAGE_HAND_BREADTH_MM)
-        cue = "palm width"
+        palm_scale = palm_r / (0.5 * 0.001 * AVERAGE_HAND_BREADTH_MM)
+        hand_scale = float(np.median(np.append(measured, palm_scale)))
+        cue = f"{len(measured)} stretched finger{'s' * (len(measured) != 1)} and the palm width"
     else:
         hand_scale, cue = 1.0, "nothing (no hand seen)"
     hand_scale = float(np.clip(hand_scale, lo, hi))

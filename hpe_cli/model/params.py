@@ -30,6 +30,8 @@ class ModelParams:
     thumb_length_noise_m: float = 0.008  # spread of one frame's measured thumb length
     min_average_frames: int = 3  # stretched frames a finger needs to scale the average hand
     min_average_scale: float = 0.8  # smallest scale of the average hand fitted to a capture
+    # the smallest adult hands (5th-percentile women, 159 of 177 mm long) less 5 %
+    min_stretched_reach_ratio: float = 0.85  # a nearer tip (× average reach) is not stretched
     max_average_scale: float = 1.25  # largest scale of the average hand fitted to a capture
     length_outlier_sigmas: float = 3.0  # a length this many deviations off the others' is wrong
     joint_depth_offset_m: float = 0.012  # depth from the visible palm surface to the MCP joints

@@ -1,0 +1,82 @@
+"""The average hand scaled to a capture that never opens: what a fist or a pointing hand shows
+of the hand's size, not the reach of a curled finger or a folded thumb."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hpe_cli.capture import open_capture
+from hpe_cli.commands.calibrate import calibrate_capture
+from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
+from hpe_cli.io.pose_sequence import read_pose_sequence
+from hpe_cli.model.anatomy import AVERAGE_HAND_BREADTH_MM
+from hpe_cli.model.calibration import FrameCalibration, average_profile
+from hpe_cli.model.hand_model import FINGERS, HandShape
+from hpe_cli.model.params import ModelParams
+from hpe_cli.pipeline.params import Params
+
+
+def _true_lengths(cap_dir) -> np.ndarray:
+    prof = read_pose_sequence(cap_dir / GROUND_TRUTH).attrs["profile"]
+    prof = json.loads(prof) if isinstance(prof, str) else prof
+    return np.array([prof["finger_lengths_m"][f] for f in FINGERS])
+
+
+@pytest.mark.parametrize(
+    ("script", "seed", "renderer", "distance_m"),
+    [("fist-only", 4711, "capsules", 0.9), ("fist-only", 4713, "mesh", 0.7)],
+)
+def test_a_fist_scales_the_average_hand_by_its_palm_not_by_its_folded_thumb(
+    tmp_path, script, seed, renderer, distance_m
+):
+    cap_dir = tmp_path / "cap"
+    write_synthetic(
+        cap_dir,
+        script=script,
+        seed=seed,
+        anatomy="random",
+        renderer=renderer,
+        distance_m=distance_m,
+        fps=10.0,
+        wall=False,
+    )
+    with open_capture(cap_dir) as cap:
+        cal = calibrate_capture(cap, Params(), ModelParams(), "right", quiet=True, average="always")
+    got = cal.profile.shape.finger_lengths
+    err_mm = np.abs(got - _true_lengths(cap_dir)) * 1000
+    # a fist shows no finger's length: the palm's width tells the hand's size within the
+    # spread of finger length for a given breadth (about 7 %: 6 mm of a 90 mm finger)
+    assert err_mm.mean() <= 10.0, (err_mm, cal.profile.quality)
+    assert "palm width" in cal.profile.quality["scaled_by"]
+
+
+def _frame(tips: np.ndarray, bends: np.ndarray, palm_r: float) -> FrameCalibration:
+    return FrameCalibration(
+        0,
+        False,
+        0.0,
+        "fingers not spread",
+        tips=tips,
+        palm_center=np.zeros(3),
+        palm_radius_m=palm_r,
+        bends_deg=bends,
+    )
+
+
+def test_only_tips_that_reach_as_far_as_an_adults_stretched_finger_scale_the_hand():
+    params = ModelParams()
+    shape = HandShape.default()
+    palm_r = 0.5 * 0.001 * AVERAGE_HAND_BREADTH_MM  # the palm of scale 1
+    direction = np.array([0.0, -1.0, 0.0])
+    # a thumb and a curled index in front of the palm, their paths straight: 45 mm from the
+    # palm centre, less than any adult's stretched finger reaches
+    tips = np.full((5, 3), np.nan)
+    tips[0] = 0.045 * direction
+    tips[1] = 0.045 * direction
+    bends = np.array([5.0, 5.0, np.nan, np.nan, np.nan])
+    frames = [_frame(tips, bends, palm_r) for _ in range(6)]
+    prof = average_profile(frames, "right", params)
+    assert prof.quality["scale"] == pytest.approx(1.0, abs=0.02)
+    assert prof.quality["stretched_frames_per_finger"]["thumb"] == 0
+    np.testing.assert_allclose(prof.shape.finger_lengths, shape.finger_lengths, rtol=0.03)
