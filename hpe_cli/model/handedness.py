@@ -37,19 +37,24 @@ def tell_hand(
     params: ModelParams,
 ) -> HandVerdict:
     """Track each hand's profile over `results(hand)` (pipeline results run for that hand and
-    their times, s) and compare the mean distance of the hand points to the posed model over
-    the frames both posed."""
+    their times, s) as `track` does (model.backward_tracking: a fist or a pointing hand that no
+    detection starts is started by fitting the depth) and compare the mean distance of the hand
+    points to the posed model over the frames both posed."""
+    from hpe_cli.model.backward_tracking import BackwardFill
     from hpe_cli.model.model_tracker import ModelTracker
 
     costs: dict[str, dict[int, float]] = {}
     for hand, profile in profiles.items():
-        tracker = ModelTracker(profile, params, camera)
+        fill = BackwardFill(ModelTracker(profile, params, camera), params.max_backward_frames)
+        tracked = []
+        for res, t_s in results(hand):
+            tracked += fill.push(res, t_s)
+        tracked += fill.flush()
         per: dict[int, float] = {}
-        for i, (res, t_s) in enumerate(results(hand)):
-            mf = tracker.update(res, t_s)
-            if res.seg is not None and np.isfinite(mf.joints).all():
+        for i, tf in enumerate(tracked):
+            if tf.res.seg is not None and np.isfinite(tf.model.joints).all():
                 per[i] = unexplained_m(
-                    profile.shape, mf.joints, res.seg.points, params.unexplained_clip_m
+                    profile.shape, tf.model.joints, tf.res.seg.points, params.unexplained_clip_m
                 )
         costs[hand] = per
     common = sorted(set.intersection(*(set(c) for c in costs.values())))

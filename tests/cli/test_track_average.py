@@ -88,3 +88,24 @@ def test_without_hand_or_calibration_frame_the_depth_tells_which_hand_it_is(
         r = run_hpe("evaluate", str(path), str(cap / "ground_truth.h5"), "--json")
         mm[name] = json.loads(r.stdout)["joints"]["mean_mm"]
     assert mm["told"] <= 40.0 and mm["told"] < 0.7 * mm["other"], mm
+
+
+def test_a_hand_that_never_shows_enough_fingers_for_a_detection_is_told_by_its_depth(
+    tmp_path, run_hpe
+):
+    # a left hand that only ever points: no frame calibrates and no detection starts the
+    # model, so both hands' models start by fitting the depth before their costs compare
+    cap = tmp_path / "cap"
+    r = run_hpe(
+        "synth", "-o", str(cap), "--script", "point-only", "--seed", "4731", "--anatomy",
+        "random", "--hand", "left", "--distance", "0.5", "--out-fps", "10", "--no-wall", "-q",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "p.h5"
+    r = run_hpe("track", str(cap), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "a left hand by the depth" in r.stderr, r.stderr
+    with h5py.File(out) as f:
+        assert f.attrs["hand"] == "left"
+    r = run_hpe("evaluate", str(out), str(cap / "ground_truth.h5"), "--json")
+    assert json.loads(r.stdout)["joints"]["mean_mm"] <= 25.0
