@@ -50,19 +50,31 @@ UNCALIBRATABLE = ("no-open", "fist-only", "point-only")
 THRESHOLD_MM = 25.0
 
 
-def one(args: tuple[str, int, float, str, str, tuple[str, ...], Path]) -> list[dict]:
-    script, seed, distance, hand, renderer, modes, root = args
-    import cv2
-    import open3d as o3d
+def matrix(
+    scripts: list[str], renderers: list[str], n: int, first_seed: int
+) -> list[tuple[str, int, float, str, str]]:
+    """The captures of a bench: (script, seed, distance m, hand, renderer) for each script, each
+    renderer and each of n anatomies (seeds first_seed…), at distances spread over 0.5–0.9 m and
+    alternately right and left hands; both depend on the script's place in `scripts`, so two
+    runs compare capture by capture only with the same list."""
+    return [
+        (
+            s,
+            first_seed + k,
+            0.5 + 0.4 * ((k * 7 + i) % n) / max(n - 1, 1),
+            "left" if (k + i) % 2 else "right",
+            r,
+        )
+        for i, s in enumerate(scripts)
+        for r in renderers
+        for k in range(n)
+    ]
 
-    from hpe_cli.capture.open import CaptureRequest
-    from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
-    from hpe_cli.commands.track import run_track
-    from hpe_cli.evaluation.metrics import evaluate
-    from hpe_cli.io.pose_sequence import read_pose_sequence
 
-    cv2.setNumThreads(1)
-    o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+def render(root: Path, script: str, seed: int, distance: float, hand: str, renderer: str) -> Path:
+    """`hpe synth --script S --seed N --anatomy random` at 10 fps without a wall, into root."""
+    from hpe_cli.commands.synth import write_synthetic
+
     cap = root / f"{script}-{renderer}-{seed}"
     write_synthetic(
         cap,
@@ -75,6 +87,23 @@ def one(args: tuple[str, int, float, str, str, tuple[str, ...], Path]) -> list[d
         renderer=renderer,
         wall=False,
     )
+    return cap
+
+
+def one(args: tuple[str, int, float, str, str, tuple[str, ...], Path]) -> list[dict]:
+    script, seed, distance, hand, renderer, modes, root = args
+    import cv2
+    import open3d as o3d
+
+    from hpe_cli.capture.open import CaptureRequest
+    from hpe_cli.commands.synth import GROUND_TRUTH
+    from hpe_cli.commands.track import run_track
+    from hpe_cli.evaluation.metrics import evaluate
+    from hpe_cli.io.pose_sequence import read_pose_sequence
+
+    cv2.setNumThreads(1)
+    o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+    cap = render(root, script, seed, distance, hand, renderer)
     gt = read_pose_sequence(cap / GROUND_TRUTH)
     hand_frames = np.isfinite(gt.joints).all(-1).any(-1)
     rows = []
@@ -131,20 +160,7 @@ def main() -> None:
     modes = tuple(a.modes.split(","))
     scripts = a.scripts.split(",")
     with tempfile.TemporaryDirectory() as tmp:
-        jobs = [
-            (
-                s,
-                a.first_seed + k,
-                0.5 + 0.4 * ((k * 7 + i) % a.n) / max(a.n - 1, 1),
-                "left" if (k + i) % 2 else "right",
-                r,
-                modes,
-                Path(tmp),
-            )
-            for i, s in enumerate(scripts)
-            for r in renderers
-            for k in range(a.n)
-        ]
+        jobs = [(*c, modes, Path(tmp)) for c in matrix(scripts, renderers, a.n, a.first_seed)]
         with ProcessPoolExecutor(a.jobs) as ex:
             rows = [row for rs in ex.map(one, jobs) for row in rs]
     print(
