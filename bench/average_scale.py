@@ -19,7 +19,6 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(var, "1")
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import tempfile  # noqa: E402
 from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -37,15 +36,13 @@ def one(args: tuple[str, int, float, str, str, Path]) -> dict:
     from hpe_cli.commands.calibrate import calibrate_capture
     from hpe_cli.commands.synth import GROUND_TRUTH
     from hpe_cli.io.pose_sequence import read_pose_sequence
-    from hpe_cli.model.hand_model import FINGERS
     from hpe_cli.model.params import ModelParams
     from hpe_cli.pipeline.params import Params
 
     cv2.setNumThreads(1)
     cap_dir = render(root, script, seed, distance, hand, renderer)
-    truth = read_pose_sequence(cap_dir / GROUND_TRUTH).attrs["profile"]
-    truth = json.loads(truth) if isinstance(truth, str) else truth
-    true_fl = np.array([truth["finger_lengths_m"][f] for f in FINGERS])
+    truth = read_pose_sequence(cap_dir / GROUND_TRUTH, ("joints",)).profile
+    true_fl = truth.shape.finger_lengths
     with open_capture(cap_dir) as cap:
         cal = calibrate_capture(cap, Params(), ModelParams(), hand, quiet=True, average="always")
     err = (cal.profile.shape.finger_lengths - true_fl) * 1000

@@ -1,8 +1,6 @@
 """The average hand scaled to a capture that never opens: what a fist or a pointing hand shows
 of the hand's size, not the reach of a curled finger or a folded thumb."""
 
-import json
-
 import numpy as np
 import pytest
 
@@ -12,15 +10,14 @@ from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
 from hpe_cli.io.pose_sequence import read_pose_sequence
 from hpe_cli.model.anatomy import AVERAGE_HAND_BREADTH_MM
 from hpe_cli.model.calibration import FrameCalibration, average_profile
-from hpe_cli.model.hand_model import FINGERS, HandShape
+from hpe_cli.model.hand_model import HandShape
 from hpe_cli.model.params import ModelParams
 from hpe_cli.pipeline.params import Params
 
 
 def _true_lengths(cap_dir) -> np.ndarray:
-    prof = read_pose_sequence(cap_dir / GROUND_TRUTH).attrs["profile"]
-    prof = json.loads(prof) if isinstance(prof, str) else prof
-    return np.array([prof["finger_lengths_m"][f] for f in FINGERS])
+    """The rendered hand's finger lengths (5,) m, from the ground truth's profile."""
+    return read_pose_sequence(cap_dir / GROUND_TRUTH, ("joints",)).profile.shape.finger_lengths
 
 
 @pytest.mark.parametrize(
