@@ -7,9 +7,10 @@ seeds 2000…), at distances spread over 0.5–0.9 m, alternately right and left
 renderer; calibrates each (`calibrate_capture`, the hand told by the thumb) and prints per
 capture the finger-length errors (mm, estimate − truth), the worst MCP error and the wrist's
 (the hand frame's origin), then the share of fingers within 5 mm and 8 mm, the worst finger,
-MCPs within 10 mm, the wrist's median and worst error, and the captures whose calibration was
-refused. Targets (issue 12): 90 % of fingers within 5 mm, all within 8,
-MCPs within 10 mm, every capture accepted.
+MCPs within 10 mm, the wrist's median and worst error, the captures whose calibration was
+refused, and the MCP errors split along the true hand's axis, across the palm and in depth.
+Targets (issue 12): 90 % of fingers within 5 mm, all within 8, MCPs within 10 mm, every capture
+accepted.
 """
 
 from __future__ import annotations
@@ -131,6 +132,16 @@ def main() -> None:
         )
         print("mean signed finger error mm (T I M R L):", np.round(np.mean(fl, axis=0), 2))
         print("mean MCP error mm (T I M R L):", np.round(mcp_a.mean(axis=0), 2))
+        parts = np.array(
+            [list(r["mcp_parts_mm"].values()) for r in rows if "mcp_parts_mm" in r]
+        )  # (captures, 5, 3)
+        print("MCP error along the hand's axis / across the palm / in depth, mean ± sd mm:")
+        for f, name in enumerate(("thumb", "index", "middle", "ring", "little")):
+            m, s = parts[:, f].mean(axis=0), parts[:, f].std(axis=0)
+            print(
+                f"  {name:7}"
+                + "".join(f"  {a:+5.1f} ± {b:3.1f}" for a, b in zip(m, s, strict=True))
+            )
     if a.json:
         a.json.write_text(json.dumps(rows, indent=1))
 

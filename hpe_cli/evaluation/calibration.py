@@ -27,6 +27,7 @@ class CalibrationError:
     finger_length_mm: np.ndarray
     mcp_mm: np.ndarray
     wrist_mm: float = float("nan")
+    mcp_parts_mm: np.ndarray | None = None  # (5, 3) signed: axis, across, depth (mcp_error_parts)
 
     def to_dict(self) -> dict:
         return {
@@ -35,7 +36,33 @@ class CalibrationError:
             ),
             "mcp_mm": dict(zip(FINGERS, np.round(self.mcp_mm, 2).tolist(), strict=True)),
             "wrist_mm": round(float(self.wrist_mm), 2),
+            **(
+                {}
+                if self.mcp_parts_mm is None
+                else {
+                    "mcp_parts_mm": dict(
+                        zip(FINGERS, np.round(self.mcp_parts_mm, 2).tolist(), strict=True)
+                    )
+                }
+            ),
         }
+
+
+def mcp_error_parts(mcps: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """The MCP errors `mcps` (5, 3) m − the truth's (joints (21, 3) m, camera coordinates)
+    along three orthogonal directions of the true hand, (5, 3) mm: its axis (wrist → middle
+    MCP, + toward the fingers), across the palm (+ toward the little finger's MCP) and the
+    palm's normal (+ away from the camera: a knuckle placed too deep)."""
+    axis = joints[9] - joints[0]
+    axis /= np.linalg.norm(axis)
+    across = joints[17] - joints[5]
+    across -= (across @ axis) * axis
+    across /= np.linalg.norm(across)
+    normal = np.cross(axis, across)
+    if normal @ joints[9] < 0:
+        normal = -normal
+    e = (mcps - joints[MCP_JOINTS]) * 1000.0
+    return np.stack([e @ axis, e @ across, e @ normal], axis=1)
 
 
 def calibration_error(profile, used, truth: str | Path) -> CalibrationError:
@@ -49,4 +76,5 @@ def calibration_error(profile, used, truth: str | Path) -> CalibrationError:
     fl = (profile.shape.finger_lengths - true_lengths) * 1000.0
     errs = [np.linalg.norm(c.mcps - gt.joints[c.index, MCP_JOINTS], axis=1) * 1000.0 for c in used]
     wrist = [np.linalg.norm(c.position - gt.joints[c.index, 0]) * 1000.0 for c in used]
-    return CalibrationError(fl, np.median(errs, axis=0), float(np.median(wrist)))
+    parts = np.median([mcp_error_parts(c.mcps, gt.joints[c.index]) for c in used], axis=0)
+    return CalibrationError(fl, np.median(errs, axis=0), float(np.median(wrist)), parts)
