@@ -27,6 +27,7 @@ from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from accuracy import matrix  # noqa: E402  (bench/ is the script's folder)
 
 
 def one(args: tuple[int, float, str, str, Path]) -> dict:
@@ -86,15 +87,8 @@ def main() -> None:
     renderers = ["capsules", "mesh"] if a.renderer == "both" else [a.renderer]
     with tempfile.TemporaryDirectory() as tmp:
         jobs = [
-            (
-                a.first_seed + k,
-                0.5 + 0.4 * ((k * 7) % a.n) / max(a.n - 1, 1),
-                "left" if k % 2 else "right",
-                r,
-                Path(tmp),
-            )
-            for r in renderers
-            for k in range(a.n)
+            (seed, distance, hand, r, Path(tmp))
+            for _, seed, distance, hand, r in matrix(["calibration"], renderers, a.n, a.first_seed)
         ]
         with ProcessPoolExecutor(a.jobs) as ex:
             rows = list(ex.map(one, jobs))

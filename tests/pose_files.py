@@ -14,6 +14,16 @@ from hpe_cli.io.pose_sequence import PoseWriter
 from hpe_cli.model.profile import profile_from_json
 
 TIPS = [4, 8, 12, 16, 20]
+# hand frame → camera: the hand's +y up the image (camera −y), the back of the hand away
+FACING_CAMERA = np.diag([1.0, -1.0, -1.0])
+
+
+def facing_camera(points_hand: np.ndarray, distance_m: float = 0.6) -> np.ndarray:
+    """Hand-frame points (..., 3) m in camera coordinates: the palm toward a camera
+    `distance_m` away, the fingers up the image."""
+    return points_hand @ FACING_CAMERA.T + np.array([0.0, 0.0, distance_m])
+
+
 EST_SERIES = {
     "timestamps": ((), "f8", np.nan),
     "frame_status": ((), "u1", 1),

@@ -4,13 +4,12 @@ import numpy as np
 
 from hpe_cli.evaluation.calibration import MCP_JOINTS, mcp_error_parts
 from hpe_cli.model.hand_model import HandShape, forward_kinematics
+from tests.pose_files import facing_camera
 
 
 def _hand_in_camera() -> np.ndarray:
     """The average right hand's 21 joints (m), palm toward a camera 0.6 m away, fingers up."""
-    joints, _ = forward_kinematics(HandShape.default(), np.zeros(20))
-    to_cam = np.diag([1.0, -1.0, -1.0])  # hand +y up the image, the back of the hand away
-    return joints @ to_cam.T + np.array([0.0, 0.0, 0.6])
+    return facing_camera(forward_kinematics(HandShape.default(), np.zeros(20))[0])
 
 
 def test_a_knuckle_error_is_told_apart_along_the_finger_across_the_palm_and_in_depth():

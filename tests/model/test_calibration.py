@@ -7,7 +7,7 @@ from hpe_cli.model.calibration import path_bend_deg
 from hpe_cli.model.hand_model import forward_kinematics
 from hpe_cli.model.params import ModelParams
 from tests.model.finger_paths import SHAPE, _angles, _path
-from tests.pose_files import _truth
+from tests.pose_files import TIPS, _truth, facing_camera
 
 
 @pytest.mark.parametrize("hand", ["right", "left"])
@@ -107,9 +107,7 @@ def _arc_webs_camera(shift_m: float = 0.0):
     joints, _ = forward_kinematics(shape, np.zeros(20))
     x = 0.5 * (shape.roots[1:-1, 0] + shape.roots[2:, 0])
     webs_h = np.stack([x, _average_web_levels_m(0.35) + shift_m, np.zeros(3)], axis=1)
-    to_cam = np.diag([1.0, -1.0, -1.0])  # hand +y up the image (camera −y), back of hand away
-    at = np.array([0.0, 0.0, 0.6])
-    return webs_h @ to_cam.T + at, joints[[4, 8, 12, 16, 20]] @ to_cam.T + at
+    return facing_camera(webs_h), facing_camera(joints[TIPS])
 
 
 def test_a_web_seen_up_the_finger_returns_to_the_knuckle_arc():
