@@ -187,6 +187,39 @@ class Anatomy:
         return a
 
 
+def length_given_breadth(breadth_m: float) -> tuple[float, float]:
+    """The hand length (m) expected of an adult hand `breadth_m` broad at the metacarpals, and
+    the spread (standard deviation, m) of lengths among hands that broad: the linear
+    regression of length on breadth in a population of as many men as women, each sex
+    normal with Bodyspace's percentiles and `LENGTH_BREADTH_CORRELATION` (the sexes' different
+    means make the pooled correlation stronger, about 0.77)."""
+    moments = []
+    for sex in ("male", "female"):
+        lo, mid, hi = HAND_LENGTH_MM[sex]
+        blo, bmid, bhi = HAND_BREADTH_MM[sex]
+        sl, sb = (hi - lo) / (2 * Z95), (bhi - blo) / (2 * Z95)
+        moments.append((mid, bmid, sl, sb))
+    mu = np.array([[m[0], m[1]] for m in moments])
+    mean = mu.mean(axis=0)
+    dev = mu - mean
+    var_l = float(np.mean([m[2] ** 2 for m in moments]) + np.mean(dev[:, 0] ** 2))
+    var_b = float(np.mean([m[3] ** 2 for m in moments]) + np.mean(dev[:, 1] ** 2))
+    cov = float(
+        np.mean([LENGTH_BREADTH_CORRELATION * m[2] * m[3] for m in moments])
+        + np.mean(dev[:, 0] * dev[:, 1])
+    )
+    slope = cov / var_b
+    length_mm = mean[0] + slope * (1000.0 * breadth_m - mean[1])
+    sd_mm = np.sqrt(var_l - slope * cov)
+    return 0.001 * float(length_mm), 0.001 * float(sd_mm)
+
+
+def length_per_breadth() -> float:
+    """How much longer (m) an adult hand is expected to be per metre broader
+    (`length_given_breadth`'s slope)."""
+    return (length_given_breadth(0.09)[0] - length_given_breadth(0.07)[0]) / 0.02
+
+
 def average_anatomy(scale: float = 1.0) -> Anatomy:
     """The average adult hand, `scale` times as large."""
     return Anatomy(float(scale), float(scale))

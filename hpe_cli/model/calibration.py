@@ -198,17 +198,42 @@ AVERAGE_FINGER_LENGTHS_M = 0.001 * np.concatenate(
 )
 
 
-def fuse_finger_lengths(measured_m: np.ndarray, params: ModelParams) -> np.ndarray:
-    """Measured finger lengths (5,) m combined with what the other fingers say.
+def fuse_finger_lengths(
+    measured_m: np.ndarray, params: ModelParams, breadth_m: float = float("nan")
+) -> np.ndarray:
+    """Measured finger lengths (5,) m combined with what the other fingers and the palm's
+    breadth say.
 
-    The hand's size is the median of measured / average over the five fingers; each finger's
-    expected length is that size × the average's, uncertain by the population's spread of
+    The hand's size is the median of measured / average over the four fingers; the webs they
+    are measured from can all be seen too far out or in (fingers that touch above them, a web
+    fold of another level), uncertain by `web_level_noise_m` for all four together. Where the
+    hand's breadth at the metacarpals is measured (`breadth_m`, uncertain by
+    `palm_breadth_noise_m`), it tells the hand's length as well (`anatomy.length_given_breadth`,
+    uncertain by the population's spread): the two sizes are averaged by inverse variances,
+    and the four fingers rescaled to it. Each finger's
+    expected length is then that size × the average's, uncertain by the population's spread of
     finger proportions (`thumb_ratio_sd`, `finger_ratio_sd`). A measurement (uncertain by
     `thumb_length_noise_m`, `finger_length_noise_m`) is averaged with its expectation by
     inverse variances; one farther from it than `length_outlier_sigmas` combined deviations
     is replaced by it."""
-    fl = np.asarray(measured_m, dtype=np.float64)
-    size = float(np.median(fl / AVERAGE_FINGER_LENGTHS_M))
+    from hpe_cli.model.anatomy import (
+        AVERAGE_HAND_LENGTH_MM,
+        length_given_breadth,
+        length_per_breadth,
+    )
+
+    fl = np.asarray(measured_m, dtype=np.float64).copy()
+    size = float(np.median(fl[1:] / AVERAGE_FINGER_LENGTHS_M[1:]))
+    if np.isfinite(breadth_m) and np.isfinite(size):
+        length, sd_pop = length_given_breadth(breadth_m)
+        sd_span = length_per_breadth() * params.palm_breadth_noise_m
+        by_breadth = length / (0.001 * AVERAGE_HAND_LENGTH_MM)
+        sd_b = np.hypot(sd_pop, sd_span) / (0.001 * AVERAGE_HAND_LENGTH_MM)
+        sd_f = params.web_level_noise_m / (size * AVERAGE_FINGER_LENGTHS_M[2])
+        w_b, w_f = 1.0 / sd_b**2, 1.0 / sd_f**2
+        both = (w_b * by_breadth + w_f * size) / (w_b + w_f)
+        fl[1:] *= both / size
+        size = both
     expected = size * AVERAGE_FINGER_LENGTHS_M
     sd_prior = expected * np.array([params.thumb_ratio_sd, *[params.finger_ratio_sd] * 4])
     sd_meas = np.array([params.thumb_length_noise_m, *[params.finger_length_noise_m] * 4])
@@ -385,7 +410,9 @@ def calibrate_frame(
         return refused(0.5, "no depth at the thumb web")
     # one frame's lengths, weighed against the proportions of adult hands (a finger that
     # disagrees with the other four by far more than people differ was mismeasured)
-    fl = fuse_finger_lengths(fl, params)
+    # the palm circle touches the palm's radial and ulnar borders: its diameter is the
+    # hand's breadth at the metacarpals
+    fl = fuse_finger_lengths(fl, params, 2.0 * pre.palm_radius_m)
     mcps = tips + dirs * fl[:, None]
     if not np.isfinite(fl).all():
         return refused(0.5, "no depth at the thumb web")

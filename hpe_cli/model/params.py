@@ -26,6 +26,10 @@ class ModelParams:
     web_arc_tolerance_m: float = 0.004  # a web this far distal of the knuckle arc is a contact
     finger_ratio_sd: float = 0.04  # people's spread of a finger's length relative to the hand
     thumb_ratio_sd: float = 0.06  # people's spread of the thumb's length relative to the hand
+    # the four fingers' lengths are measured from their webs: fingers that touch above them,
+    # or web folds at another level, move them all together
+    web_level_noise_m: float = 0.005  # spread of the webs' level, common to the four fingers
+    palm_breadth_noise_m: float = 0.004  # spread of the palm circle's diameter against the breadth
     finger_length_noise_m: float = 0.004  # spread of one frame's measured finger length
     thumb_length_noise_m: float = 0.008  # spread of one frame's measured thumb length
     min_average_frames: int = 3  # stretched frames a finger needs to scale the average hand
