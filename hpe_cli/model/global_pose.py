@@ -167,6 +167,17 @@ def template_normals(
     return np.asarray(pc.normals)
 
 
+def _open3d():
+    """open3d, its parallel loops on one thread: a multi-threaded reduction sums in an order
+    that depends on the load, and ICP then ends differently on the same frames (the same
+    capture tracked 14 or 32 mm off); `track` runs the pipeline on the other core."""
+    import open3d as o3d
+
+    if o3d.utility.get_max_threads() != 1:
+        o3d.utility.set_max_threads(1)
+    return o3d
+
+
 def register(
     template_hand: np.ndarray,
     points: np.ndarray,
@@ -185,7 +196,7 @@ def register(
     flat patch leaves it free along the plane and about its normal), is redone point to
     point; a step that still does is not taken. `dt_s` (s) is the time since the previous
     frame, `params.default_frame_interval_s` if not given."""
-    import open3d as o3d
+    o3d = _open3d()
 
     if dt_s is None:
         dt_s = params.default_frame_interval_s
@@ -205,7 +216,7 @@ def register(
 
 
 def _icp(src, tgt, rotation, position, params: ModelParams, estimation, dt_s: float) -> IcpResult:
-    import open3d as o3d
+    o3d = _open3d()
 
     reg = o3d.pipelines.registration
     r = reg.registration_icp(

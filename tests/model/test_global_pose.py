@@ -103,3 +103,39 @@ def test_stretch_shift_is_identity_free_clipped_and_needs_enough_fingers():
     # one tip (or NaN rows only) is not enough
     assert stretch_shift(shape, rot, pos - 0.02 * rot[:, 1], tips[1:2], 0.05, 2) == 0.0
     assert stretch_shift(shape, rot, pos, np.full((3, 3), np.nan), 0.05, 2) == 0.0
+
+
+def test_icp_ends_the_same_on_the_same_frame_while_another_thread_loads_the_cpu():
+    # a multi-threaded reduction sums in an order that depends on the load: open3d's ICP runs
+    # on one thread, so the same palm points always give the same pose, bit for bit
+    import threading
+
+    import open3d as o3d
+
+    rng = np.random.default_rng(7)
+    template = _palm_cloud(rng)
+    normals = template_normals(template)
+    r0 = Rotation.from_euler("xyz", [180, 0, 0], degrees=True).as_matrix()
+    p0 = np.array([0.0, 0.0, 0.6])
+    motion = Rotation.from_euler("xyz", [3, -4, 5], degrees=True).as_matrix()
+    seen = (template @ (motion @ r0).T + p0 + [0.004, -0.003, 0.002])[::2]
+    seen = seen + rng.normal(0.0, 0.001, seen.shape)
+    first = register(template, seen, r0, p0, ModelParams(), normals)
+    assert o3d.utility.get_max_threads() == 1
+    stop = threading.Event()
+
+    def busy() -> None:
+        a = rng.normal(size=(300, 300))
+        while not stop.is_set():
+            a = np.tanh(a @ a.T * 1e-3)
+
+    load = threading.Thread(target=busy)
+    load.start()
+    try:
+        again = [register(template, seen, r0, p0, ModelParams(), normals) for _ in range(10)]
+    finally:
+        stop.set()
+        load.join()
+    for r in again:
+        assert np.array_equal(r.rotation, first.rotation)
+        assert np.array_equal(r.position, first.position)
