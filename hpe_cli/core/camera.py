@@ -117,9 +117,10 @@ class Camera:
         return np.stack([u, v], axis=-1)
 
 
-def push_along_rays(points: np.ndarray, offset_m: float) -> np.ndarray:
+def push_along_rays(points: np.ndarray, offset_m: float | np.ndarray) -> np.ndarray:
     """Points (..., 3) m moved `offset_m` farther from the camera along their viewing rays
-    (a visible surface point → a point inside the body behind it)."""
+    (a visible surface point → a point inside the body behind it); an array of offsets
+    (..., 1) moves each point its own."""
     p = np.asarray(points, dtype=np.float64)
     return p * (1.0 + offset_m / np.linalg.norm(p, axis=-1, keepdims=True))
 

@@ -204,18 +204,17 @@ def fuse_finger_lengths(
     """Measured finger lengths (5,) m combined with what the other fingers and the palm's
     breadth say.
 
-    The hand's size is the median of measured / average over the four fingers; the webs they
-    are measured from can all be seen too far out or in (fingers that touch above them, a web
-    fold of another level), uncertain by `web_level_noise_m` for all four together. Where the
+    The hand's size is the median of measured / average over the five fingers. Where the
     hand's breadth at the metacarpals is measured (`breadth_m`, uncertain by
     `palm_breadth_noise_m`), it tells the hand's length as well (`anatomy.length_given_breadth`,
-    uncertain by the population's spread): the two sizes are averaged by inverse variances,
-    and the four fingers rescaled to it. Each finger's
-    expected length is then that size × the average's, uncertain by the population's spread of
-    finger proportions (`thumb_ratio_sd`, `finger_ratio_sd`). A measurement (uncertain by
-    `thumb_length_noise_m`, `finger_length_noise_m`) is averaged with its expectation by
-    inverse variances; one farther from it than `length_outlier_sigmas` combined deviations
-    is replaced by it."""
+    uncertain by the population's spread). The size is then the four fingers' median, whose
+    webs can all be seen too far out or in together (fingers that touch above them, a web
+    fold of another level; uncertain by `web_level_noise_m`), averaged with the breadth's by
+    inverse variances, and the four fingers are rescaled to it. Each finger's expected length
+    is that size × the average's, uncertain by the population's spread of finger proportions
+    (`thumb_ratio_sd`, `finger_ratio_sd`). A measurement (uncertain by `thumb_length_noise_m`,
+    `finger_length_noise_m`) is averaged with its expectation by inverse variances; one
+    farther from it than `length_outlier_sigmas` combined deviations is replaced by it."""
     from hpe_cli.model.anatomy import (
         AVERAGE_HAND_LENGTH_MM,
         length_given_breadth,
@@ -223,8 +222,9 @@ def fuse_finger_lengths(
     )
 
     fl = np.asarray(measured_m, dtype=np.float64).copy()
-    size = float(np.median(fl[1:] / AVERAGE_FINGER_LENGTHS_M[1:]))
-    if np.isfinite(breadth_m) and np.isfinite(size):
+    size = float(np.median(fl / AVERAGE_FINGER_LENGTHS_M))
+    if np.isfinite(breadth_m) and np.isfinite(fl[1:]).all():
+        size = float(np.median(fl[1:] / AVERAGE_FINGER_LENGTHS_M[1:]))
         length, sd_pop = length_given_breadth(breadth_m)
         sd_span = length_per_breadth() * params.palm_breadth_noise_m
         by_breadth = length / (0.001 * AVERAGE_HAND_LENGTH_MM)
@@ -247,6 +247,20 @@ def _average_knuckles_m() -> np.ndarray:
     """The average hand's MCPs of index…little (4, 3) m, hand frame of a right hand, with
     the wrist at the origin (HandShape.default)."""
     return HandShape.default().roots[1:].copy()
+
+
+def knuckle_depths_m(breadth_m: float) -> np.ndarray:
+    """How far (m) the MCPs lie behind the skin seen at the three finger webs (index|middle,
+    middle|ring, ring|little) (3,), for a hand `breadth_m` broad at the metacarpals.
+
+    A web's skin continues the palmar surface of the two fingers beside it, and an MCP lies
+    on its proximal phalanx's axis: one phalanx radius deep, the mean of the two fingers'
+    (the average hand's radii, `HandShape.default`, scaled with the breadth as the flesh of
+    adult hands is in `anatomy`)."""
+    from hpe_cli.model.anatomy import AVERAGE_HAND_BREADTH_MM
+
+    r = HandShape.default().radii[1:, 0] * breadth_m / (0.001 * AVERAGE_HAND_BREADTH_MM)
+    return 0.5 * (r[:-1] + r[1:])
 
 
 def _fit_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -363,7 +377,8 @@ def calibrate_frame(
     if np.isnan(z).any():
         return refused(0.5, "no depth at the finger webs")
     webs = push_along_rays(
-        camera.unproject(web_px[:, 0], web_px[:, 1], z), params.joint_depth_offset_m
+        camera.unproject(web_px[:, 0], web_px[:, 1], z),
+        knuckle_depths_m(2.0 * pre.palm_radius_m)[:, None],
     )  # (3, 3): index|middle, middle|ring, ring|little
     webs = arc_webs(webs, tips, params)
     mcps = np.full((5, 3), np.nan)

@@ -38,7 +38,8 @@ class ModelParams:
     min_stretched_reach_ratio: float = 0.85  # a nearer tip (× average reach) is not stretched
     max_average_scale: float = 1.25  # largest scale of the average hand fitted to a capture
     length_outlier_sigmas: float = 3.0  # a length this many deviations off the others' is wrong
-    joint_depth_offset_m: float = 0.012  # depth from the visible palm surface to the MCP joints
+    # (calibration places the MCPs a proximal phalanx's radius behind the webs instead)
+    joint_depth_offset_m: float = 0.012  # tracking: depth of the MCPs below the palm's surface
     knuckle_depth_radius_m: float = 0.01  # an MCP's depth is the hand surface's within this of it
     min_thumb_path_points: int = 3  # a shorter thumb path does not show where it leaves the palm
     full_gap_depth_m: float = 0.03  # finger gaps this deep (spread fingers) score in full

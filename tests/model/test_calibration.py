@@ -97,6 +97,29 @@ def test_the_calibrated_wrist_lies_at_the_true_wrist(random_open_hands):
     assert np.mean(medians) < WRIST_MEAN_BOUND_M, np.round(np.array(medians) * 1000, 1)
 
 
+def test_the_calibrated_knuckles_lie_at_the_true_knuckles_depth(random_open_hands):
+    """The MCPs of index…little lie a proximal phalanx's radius behind the skin seen at the
+    webs: each anatomy's mean depth error (along the palm normal) is within 3 mm. A fixed
+    12 mm put them 1.9–4.9 mm too deep on these (the mesh hand's: 6.5–7.9; 2.9–3.8 now)."""
+    from hpe_cli.capture import open_capture
+    from hpe_cli.evaluation.calibration import mcp_error_parts
+    from hpe_cli.model.calibration import calibrate_frame
+    from hpe_cli.pipeline.frame_pipeline import FramePipeline
+    from hpe_cli.pipeline.params import Params
+
+    for d, hand in random_open_hands:
+        _, joints = _truth(d)
+        with open_capture(d) as cap:
+            pipe = FramePipeline(cap.camera, Params(), hand)
+            cals = [
+                calibrate_frame(pipe.process(fr.depth_m), cap.camera, hand, ModelParams(), fr.index)
+                for fr in cap
+            ]
+        depth_mm = [mcp_error_parts(c.mcps, joints[c.index])[1:, 2] for c in cals if c.ok]
+        assert len(depth_mm) >= 2, (d.name, [c.reason for c in cals])
+        assert abs(np.mean(depth_mm)) < 3.0, (d.name, np.round(np.mean(depth_mm, axis=0), 1))
+
+
 def _arc_webs_camera(shift_m: float = 0.0):
     """The average hand's three finger webs and fingertips in a camera frame (palm facing the
     camera 0.6 m away, fingers up the image), the webs `shift_m` along the hand's axis."""
