@@ -70,26 +70,32 @@ def random_open_hands(tmp_path_factory):
     return out
 
 
+def _calibrated_frames(d, hand: str) -> tuple[np.ndarray, list]:
+    """The true joints (frames, 21, 3) m of capture `d` and `calibrate_frame` on each frame."""
+    from hpe_cli.capture import open_capture
+    from hpe_cli.model.calibration import calibrate_frame
+    from hpe_cli.pipeline.frame_pipeline import FramePipeline
+    from hpe_cli.pipeline.params import Params
+
+    _, joints = _truth(d)
+    with open_capture(d) as cap:
+        pipe = FramePipeline(cap.camera, Params(), hand)
+        cals = [
+            calibrate_frame(pipe.process(fr.depth_m), cap.camera, hand, ModelParams(), fr.index)
+            for fr in cap
+        ]
+    return joints, cals
+
+
 def test_the_calibrated_wrist_lies_at_the_true_wrist(random_open_hands):
     """The hand frame's origin (joint 0, the radiocarpal joint) of each calibrated frame, placed
     a palm length behind the knuckles, is near the true wrist whatever the anatomy; the palm
     circle's forearm cut, the former origin, is 9–13 mm off on these (10.8 mm on average) and
     several centimetres on broad hands whose fingers close up. The bound per anatomy is the
     bench's spread (bench/calibration.py: median 8 mm, worst 18–24 mm over 30 anatomies)."""
-    from hpe_cli.capture import open_capture
-    from hpe_cli.model.calibration import calibrate_frame
-    from hpe_cli.pipeline.frame_pipeline import FramePipeline
-    from hpe_cli.pipeline.params import Params
-
     medians = []
     for d, hand in random_open_hands:
-        _, joints = _truth(d)
-        with open_capture(d) as cap:
-            pipe = FramePipeline(cap.camera, Params(), hand)
-            cals = [
-                calibrate_frame(pipe.process(fr.depth_m), cap.camera, hand, ModelParams(), fr.index)
-                for fr in cap
-            ]
+        joints, cals = _calibrated_frames(d, hand)
         err = [np.linalg.norm(c.position - joints[c.index, 0]) for c in cals if c.ok]
         assert len(err) >= 2, (d.name, [c.reason for c in cals])
         assert np.median(err) < WRIST_BOUND_M, (d.name, np.round(np.array(err) * 1000, 1))
@@ -101,20 +107,10 @@ def test_the_calibrated_knuckles_lie_at_the_true_knuckles_depth(random_open_hand
     """The MCPs of index…little lie a proximal phalanx's radius behind the skin seen at the
     webs: each anatomy's mean depth error (along the palm normal) is within 3 mm. A fixed
     12 mm put them 1.9–4.9 mm too deep on these (the mesh hand's: 6.5–7.9; 2.9–3.8 now)."""
-    from hpe_cli.capture import open_capture
     from hpe_cli.evaluation.calibration import mcp_error_parts
-    from hpe_cli.model.calibration import calibrate_frame
-    from hpe_cli.pipeline.frame_pipeline import FramePipeline
-    from hpe_cli.pipeline.params import Params
 
     for d, hand in random_open_hands:
-        _, joints = _truth(d)
-        with open_capture(d) as cap:
-            pipe = FramePipeline(cap.camera, Params(), hand)
-            cals = [
-                calibrate_frame(pipe.process(fr.depth_m), cap.camera, hand, ModelParams(), fr.index)
-                for fr in cap
-            ]
+        joints, cals = _calibrated_frames(d, hand)
         depth_mm = [mcp_error_parts(c.mcps, joints[c.index])[1:, 2] for c in cals if c.ok]
         assert len(depth_mm) >= 2, (d.name, [c.reason for c in cals])
         assert abs(np.mean(depth_mm)) < 3.0, (d.name, np.round(np.mean(depth_mm, axis=0), 1))
