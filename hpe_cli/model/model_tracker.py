@@ -526,6 +526,23 @@ class ModelTracker:
             return None
         return cost, rot, pos
 
+    def _fit_instead(self, res) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """A fit start (`_fit_start`) for a fresh start on a detection, when it explains the
+        depth better than the detected pose just set by `fit_instead_margin_m`: a fist's
+        knuckles and thumb around a palm circle on the forearm look like stretched fingers.
+        None: keep the detection."""
+        p = self.params
+        if not p.fit_instead:
+            return None
+        fit = self._fit_frame(res)
+        if fit is None:
+            return None
+        start = self._fit_start(res)
+        if start is None:
+            return None
+        det = self._fit_cost(res, self.rotation, self.position, fit)
+        return start if start[0] < det - p.fit_instead_margin_m else None
+
     def _fit_frame(self, res) -> tuple[np.ndarray, tuple] | None:
         """What a fit compares a placement with: at most `fit_start_points` of the frame's
         hand points (N, 3) m, and (depth, mask, project) of its hand crop; None with fewer
@@ -615,6 +632,11 @@ class ModelTracker:
                 note = f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
             else:
                 self._init_from_detection(res)
+                start = self._fit_instead(res)
+                if start is not None:
+                    self._init_pose(res, start[1], start[2], fitted=True)
+                    fitted = True
+                    note = f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
             status = "reinitialised"
         else:
             dt = (

@@ -120,6 +120,8 @@ class ModelParams:
     fit_start_max_cost_m: float = 0.012  # a best fit disagreeing more is no hand (a desk edge)
     fit_start_far_m: float = 0.02  # a hand point this far from the fitted model is not on it
     fit_start_max_far_fraction: float = 0.15  # more of the points off the fit: no hand (an arm)
+    fit_instead: bool = True  # a fresh start from a detection also tries a fit start
+    fit_instead_margin_m: float = 0.002  # ...taken if it explains the depth this much better
     fit_start_interval_s: float = 0.2  # frames tried for a fit start are this far apart
     fit_start_tries: int = 5  # frames tried for a fit start, the latest held first
     # with a previous pose, fewer tips leave the thumb's side to the previous palm normal

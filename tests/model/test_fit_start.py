@@ -78,3 +78,23 @@ def test_a_fit_that_explains_the_depth_worse_than_the_limit_starts_nothing(root)
     params = ModelParams(min_fingers_for_detection=6, fit_start_max_cost_m=0.001)
     _, _, out = _track(root, "fist-only", 4501, "capsules", params)
     assert all(tf.model.rotation is None for tf in out)
+
+
+@pytest.mark.parametrize("seed", [4503, 4504])
+def test_a_fist_whose_knuckles_look_like_fingers_starts_where_the_depth_fits_it(root, seed):
+    """A mesh fist (random anatomy) at 0.6 m, the average hand: its palm circle lies on the
+    forearm, as wide as the fist, and the knuckles around it count as stretched fingers, so
+    a detection starts the model with its palm on the forearm. A fit start tried beside it
+    explains the depth better and places the hand: the wrist at least 15 mm nearer the
+    truth and the mean 21-joint error under 0.7 of the detection's (old code: 45 and 71 mm
+    wrist, 38.5 and 56.7 mm joints; with the fit 12 and 27 mm, 17.4 and 32.7 mm)."""
+    errs = {}
+    for name, params in {"fit": ModelParams(), "detection": ModelParams(fit_instead=False)}.items():
+        gt, _, out = _track(root, "fist-only", seed, "mesh", params)
+        joints = np.array([tf.model.joints for tf in out])
+        err = np.linalg.norm(joints - gt.joints, axis=-1)
+        assert np.isfinite(err).all(axis=1).mean() >= 0.9
+        errs[name] = (np.nanmean(err[:, 0]) * 1000, np.nanmean(err) * 1000)
+    fit, det = errs["fit"], errs["detection"]
+    assert fit[0] < det[0] - 15.0, errs
+    assert fit[1] < 0.7 * det[1], errs
