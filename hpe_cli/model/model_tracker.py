@@ -632,11 +632,6 @@ class ModelTracker:
                 note = f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
             else:
                 self._init_from_detection(res)
-                start = self._fit_instead(res)
-                if start is not None:
-                    self._init_pose(res, start[1], start[2], fitted=True)
-                    fitted = True
-                    note = f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
             status = "reinitialised"
         else:
             dt = (
@@ -688,6 +683,15 @@ class ModelTracker:
             # a fresh start must show a hand: enough fingertips that fit the model's chains
             self._reset()
             return ModelFrame("no_hand", note=f"{n_fit} fingers fit the calibrated hand")
+        if fresh and not fitted:
+            # a start the detection shows (not clutter that fits no hand) may still be a fist
+            # whose knuckles look like fingers around a palm circle on the forearm
+            start = self._fit_instead(res)
+            if start is not None:
+                self._init_pose(res, start[1], start[2], fitted=True)
+                note = f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
+                rot, pos = self.rotation, self.position
+                paths, tips = self._assign(res, rot, pos)
         angles, al, cases, tips, measured = self._pose_chains(
             res, rot, pos, paths, tips, self.angles
         )
