@@ -23,6 +23,7 @@ Lengths are metres unless a name says `_mm`.
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -187,12 +188,11 @@ class Anatomy:
         return a
 
 
-def length_given_breadth(breadth_m: float) -> tuple[float, float]:
-    """The hand length (m) expected of an adult hand `breadth_m` broad at the metacarpals, and
-    the spread (standard deviation, m) of lengths among hands that broad: the linear
-    regression of length on breadth in a population of as many men as women, each sex
-    normal with Bodyspace's percentiles and `LENGTH_BREADTH_CORRELATION` (the sexes' different
-    means make the pooled correlation stronger, about 0.77)."""
+@functools.cache
+def _length_on_breadth() -> tuple[float, float, float, float]:
+    """The pooled regression of hand length on breadth (mm): mean length, mean breadth,
+    slope and the residual standard deviation, in a population of as many men as women, each
+    sex normal with Bodyspace's percentiles and `LENGTH_BREADTH_CORRELATION`."""
     moments = []
     for sex in ("male", "female"):
         lo, mid, hi = HAND_LENGTH_MM[sex]
@@ -209,15 +209,24 @@ def length_given_breadth(breadth_m: float) -> tuple[float, float]:
         + np.mean(dev[:, 0] * dev[:, 1])
     )
     slope = cov / var_b
-    length_mm = mean[0] + slope * (1000.0 * breadth_m - mean[1])
-    sd_mm = np.sqrt(var_l - slope * cov)
-    return 0.001 * float(length_mm), 0.001 * float(sd_mm)
+    return float(mean[0]), float(mean[1]), slope, float(np.sqrt(var_l - slope * cov))
+
+
+def length_given_breadth(breadth_m: float) -> tuple[float, float]:
+    """The hand length (m) expected of an adult hand `breadth_m` broad at the metacarpals, and
+    the spread (standard deviation, m) of lengths among hands that broad: the linear
+    regression of length on breadth in a population of as many men as women, each sex
+    normal with Bodyspace's percentiles and `LENGTH_BREADTH_CORRELATION` (the sexes' different
+    means make the pooled correlation stronger, about 0.77)."""
+    mean_l, mean_b, slope, sd_mm = _length_on_breadth()
+    length_mm = mean_l + slope * (1000.0 * breadth_m - mean_b)
+    return 0.001 * length_mm, 0.001 * sd_mm
 
 
 def length_per_breadth() -> float:
     """How much longer (m) an adult hand is expected to be per metre broader
     (`length_given_breadth`'s slope)."""
-    return (length_given_breadth(0.09)[0] - length_given_breadth(0.07)[0]) / 0.02
+    return _length_on_breadth()[2]
 
 
 def average_anatomy(scale: float = 1.0) -> Anatomy:

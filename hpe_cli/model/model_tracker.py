@@ -418,7 +418,7 @@ class ModelTracker:
             self._fit_now = False
         return mf if mf.rotation is not None else None
 
-    def _fit_start(self, res) -> tuple[float, np.ndarray, np.ndarray] | None:
+    def _fit_start(self, res, fit=None) -> tuple[float, np.ndarray, np.ndarray] | None:
         """A start for a hand with fewer stretched fingers than a detection needs (a fist, a
         pointing hand): the placement (rotation, wrist) of the model, the detected
         orientation turned about the palm normal and about the hand's axis, moved along the
@@ -430,7 +430,8 @@ class ModelTracker:
         fit and the others curled to fit the depth. None when even the best disagrees by
         more than `fit_start_max_cost_m` or leaves more than `fit_start_max_far_fraction` of
         the hand's points farther than `fit_start_far_m` from the model (not a hand: a desk
-        edge, an arm, a lap), or when the palm circle is not of the calibrated size."""
+        edge, an arm, a lap), or when the palm circle is not of the calibrated size. `fit`:
+        the frame's `_fit_frame`, if already made."""
         from hpe_cli.model.explained_depth import model_capsules, rigid_fit_costs, surface_distance
         from hpe_cli.model.rotations import matrices_about
 
@@ -440,7 +441,7 @@ class ModelTracker:
         palm_r = self.shape.extra.get("palm_r")
         if palm_r is not None and abs(pre.palm_radius_m / palm_r - 1.0) > p.max_palm_radius_change:
             return None
-        fit = self._fit_frame(res)
+        fit = fit if fit is not None else self._fit_frame(res)
         if fit is None:
             return None
         pts, args = fit
@@ -537,7 +538,7 @@ class ModelTracker:
         fit = self._fit_frame(res)
         if fit is None:
             return None
-        start = self._fit_start(res)
+        start = self._fit_start(res, fit)
         if start is None:
             return None
         det = self._fit_cost(res, self.rotation, self.position, fit)
