@@ -624,27 +624,41 @@ class ModelTracker:
     def _fit_cost(self, res, rot: np.ndarray, pos: np.ndarray, fit: tuple, joints: bool = False):
         """Both-way disagreement (m) of the model placed at (rot, pos) with the frame
         (`_fit_frame`), its fingers aligned to the candidates they fit and the others curled
-        (the thumb folded) to fit the depth; with `joints`, also those joints (21, 3) m in the
-        hand frame."""
+        (the thumb folded) to fit the depth, or every finger curled where that agrees better
+        (a fist's knuckles may be taken for fingertips); with `joints`, also those joints
+        (21, 3) m in the hand frame."""
+        costs, both = self._fit_costs(res, rot, pos, fit)
+        k = int(np.argmin(costs))
+        return (float(costs[k]), both[k]) if joints else float(costs[k])
+
+    def _fit_costs(
+        self, res, rot: np.ndarray, pos: np.ndarray, fit: tuple, ways: tuple[int, ...] = (0, 1)
+    ) -> tuple[list[float], np.ndarray]:
+        """`_fit_cost`'s disagreements (m) of the ways the model's fingers are posed at (rot,
+        pos), and their joints (len(ways), 21, 3) m in the hand frame: way 0 aligns the
+        fingers to the candidates they fit and curls the others, way 1 curls every finger."""
         from hpe_cli.model.explained_depth import rigid_fit_costs
 
         p = self.params
         pts, args = fit
         paths, tips = self._assign(res, rot, pos)
-        angles, *_ = self._pose_chains(res, rot, pos, paths, tips, self.relaxed, gain=1.0)
-        # a fist's knuckles may be taken for fingertips: also every finger curled to fit
-        hidden, *_ = self._pose_chains(res, rot, pos, [None] * 5, tips, self.relaxed, gain=1.0)
+        none = [None] * 5
+        posed = [
+            self._pose_chains(res, rot, pos, none if w else paths, tips, self.relaxed, gain=1.0)[0]
+            for w in ways
+        ]
         tol, miss, clip = p.hidden_depth_tolerance_m, p.hidden_miss_m, p.unexplained_clip_m
         forearm = (p.forearm_radius_m, p.forearm_length_m)
-        both, _ = forward_kinematics(self.shape, np.stack([angles, hidden]))
+        both, _ = forward_kinematics(self.shape, np.stack(posed))
         costs = [
-            rigid_fit_costs(
-                self.shape, j, rot[None], pos[None], pts, *args, clip, tol, miss, forearm
-            )[0]
+            float(
+                rigid_fit_costs(
+                    self.shape, j, rot[None], pos[None], pts, *args, clip, tol, miss, forearm
+                )[0]
+            )
             for j in both
         ]
-        k = int(np.argmin(costs))
-        return (float(costs[k]), both[k]) if joints else float(costs[k])
+        return costs, both
 
     def _shifted(self, res, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
         """The wrist of a detected pose (rot, pos) moved along the hand's axis until its most
@@ -744,6 +758,19 @@ class ModelTracker:
                 what = "orientation" if keep_palm else "pose"
                 note = f"{n_held} fingers fit the tracked pose, {n_c} the detected {what}"
                 rot, n_fit = rot_d, sum(q is not None for q in paths)
+        if (
+            p.depth_refine
+            and status in ("ok", "held")
+            and not fresh
+            and self.camera is not None
+            and not self._reliable(res)
+        ):
+            refined = self._refine_by_depth(res, rot, pos)
+            if refined is not None:
+                rot, pos = self.rotation, self.position = refined
+                paths, tips = self._assign(res, rot, pos)
+                n_fit = sum(q is not None for q in paths)
+                note = (note + "; " if note else "") + "refined on the depth"
         if fresh and not fitted and n_fit < p.min_fingers_for_detection:
             # a fresh start must show a hand: enough fingertips that fit the model's chains
             self._reset()
@@ -774,6 +801,43 @@ class ModelTracker:
             status, joints, angles, rot, pos, measured, tuple(cases), fit, rmse, note, tips
         )
         return self.last
+
+    def _refine_by_depth(self, res, rot: np.ndarray, pos: np.ndarray):
+        """One step of a local search from the pose (rot, pos): turned about the palm normal
+        through the palm centre by ±`depth_refine_turn_step_deg`, or moved across or along
+        the palm by ±`depth_refine_shift_step_m`, whichever agrees best with the frame's
+        depth both ways (`_fit_cost`, its fingers aligned to the candidates they fit at that
+        placement, the others curled to fit the depth); None unless that is better than the
+        pose by `depth_refine_margin_m`. Taken frame after frame, the steps follow a hand
+        whose few stretched fingers ICP on the palm cannot orient: the step that moves a
+        pointing finger's path onto another chain changes which finger it is."""
+        from hpe_cli.model.rotations import matrices_about
+
+        p = self.params
+        fit = self._fit_frame(res)
+        if fit is None:
+            return None
+        pc = palm_center(self.shape, rot, pos)
+        step = np.array(
+            [
+                np.deg2rad(p.depth_refine_turn_step_deg),
+                p.depth_refine_shift_step_m,
+                p.depth_refine_shift_step_m,
+            ]
+        )
+        # the neighbours pose the fingers the way that fits best here (a fist's knuckles
+        # may fit as fingertips, and then every finger curled fits better)
+        costs, _ = self._fit_costs(res, rot, pos, fit)
+        way = (int(np.argmin(costs)),)
+        best = start = min(costs)
+        found = None
+        for q in np.concatenate([np.eye(3), -np.eye(3)]) * step:
+            r = matrices_about(rot[:, 2], q[:1])[0] @ rot
+            w = wrist_for_palm_center(self.shape, r, pc + q[1] * rot[:, 0] + q[2] * rot[:, 1])
+            c = self._fit_costs(res, r, w, fit, way)[0][0]
+            if c < best:
+                best, found = c, (r, w)
+        return found if best <= start - p.depth_refine_margin_m else None
 
     def _curl_where_depth_says(self, res, rot, pos, angles, tips, measured, cases):
         """Each finger aligned to a partial path (alignment cases 2a, 2b: not measured to its

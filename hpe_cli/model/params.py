@@ -128,6 +128,13 @@ class ModelParams:
     fit_instead: bool = True  # a fresh start from a detection also tries a fit start
     fit_instead_margin_m: float = 0.002  # ...taken if it explains the depth this much better
     override_depth_margin_m: float = 0.001  # a detection worse by this in the depth: no override
+    # with fewer stretched fingers than a detection needs, ICP on the palm hardly pins its turn
+    # about the palm normal or where on the palm's plane it lies, and a held pose not at all:
+    # each frame, one step of a local search over both, on the depth both ways
+    depth_refine: bool = True  # a pose the detection cannot check steps to fit the depth better
+    depth_refine_turn_step_deg: float = 8.0  # the step's turn about the palm normal
+    depth_refine_shift_step_m: float = 0.008  # the step's shift across or along the palm
+    depth_refine_margin_m: float = 0.0005  # the step is taken if the depth agrees this much better
     fit_start_interval_s: float = 0.2  # frames tried for a fit start are this far apart
     fit_start_tries: int = 5  # frames tried for a fit start, the latest held first
     # with a previous pose, fewer tips leave the thumb's side to the previous palm normal

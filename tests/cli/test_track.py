@@ -215,22 +215,33 @@ def test_fingers_folded_out_of_sight_curl_to_fit_the_depth(tmp_path, run_hpe):
 def test_a_pointing_index_is_told_from_the_middle_finger_by_its_root(tmp_path, run_hpe):
     """The pointing index lies within the middle finger's cone and reach too; its path runs
     past the index's root, not the middle's. With that in the assignment the folded middle
-    finger is hardly ever given the index's path (it was in a third of the frames)."""
+    finger is hardly ever given the index's path (it was in a third of the frames). The
+    comparison is without the step toward a better fit of the depth (`depth_refine`), which
+    over the frames also turns a pose whose middle finger took the index's path."""
+    no_step = {"depth_refine": False}
     runs = _track_pointing(
         run_hpe,
         tmp_path,
         82,
         "left",
-        {"root": {}, "cone": {"model": {"identity_root_weight": 0.0}}},
+        {
+            "default": {},
+            "root": {"model": no_step},
+            "cone": {"model": {"identity_root_weight": 0.0, **no_step}},
+        },
     )
-    with h5py.File(runs["root"]) as f, h5py.File(runs["cone"]) as g:
-        with h5py.File(runs["capture"] / "ground_truth.h5") as gt:
-            e_root = np.linalg.norm(f["joints"][_HELD] - gt["joints"][_HELD], axis=2).mean()
-            e_cone = np.linalg.norm(g["joints"][_HELD] - gt["joints"][_HELD], axis=2).mean()
-        assert f["fingers_measured"][_HELD, 1].mean() > 0.9  # the index
-        assert f["fingers_measured"][_HELD, 2].mean() < 0.2  # the folded middle
-        assert g["fingers_measured"][_HELD, 2].mean() > 0.25
-        assert e_root < e_cone
+    with h5py.File(runs["capture"] / "ground_truth.h5") as gt:
+        truth = gt["joints"][_HELD]
+    measured, err = {}, {}
+    for name in ("default", "root", "cone"):
+        with h5py.File(runs[name]) as f:
+            measured[name] = f["fingers_measured"][_HELD]
+            err[name] = np.linalg.norm(f["joints"][_HELD] - truth, axis=2).mean()
+    for name in ("default", "root"):
+        assert measured[name][:, 1].mean() > 0.9  # the index
+        assert measured[name][:, 2].mean() < 0.2  # the folded middle
+    assert measured["cone"][:, 2].mean() > 0.25
+    assert err["root"] < err["cone"], err
 
 
 def test_real_sr305_open_palms_with_the_model(tmp_path, run_hpe, sr305_open):

@@ -111,7 +111,9 @@ def test_a_fit_explains_the_forearm_past_the_wrist_and_places_the_palm_on_the_ha
     unexplained slides the curled model down onto the forearm, where it covers them too (the
     wrist 34–42 mm off); a fit that explains them by a forearm past the wrist (`ModelParams.
     forearm_radius_m`) places the palm on the hand: the wrist within 20 mm of the truth, and
-    at least 15 mm nearer it than without the forearm (10 and 13 mm with it)."""
+    at least 15 mm nearer it than without the forearm (10 and 13 mm with it). The frames
+    after the start step toward a better fit of the depth (`depth_refine`), which also moves
+    a hand off the forearm: that is off here, where the start is tested."""
     from hpe_cli.capture.open import CaptureRequest
     from hpe_cli.commands.track import run_track
 
@@ -131,7 +133,7 @@ def test_a_fit_explains_the_forearm_past_the_wrist_and_places_the_palm_on_the_ha
     wrist = {}
     for radius in (ModelParams().forearm_radius_m, 0.0):
         out = tmp_path / f"forearm-{radius}.h5"
-        params = ModelParams(forearm_radius_m=radius)
+        params = ModelParams(forearm_radius_m=radius, depth_refine=False)
         run_track(CaptureRequest(cap), out, hand=hand, quiet=True, model_params=params)
         joints = read_pose_sequence(out).joints
         assert np.isfinite(joints).all(axis=(1, 2)).mean() >= 0.9

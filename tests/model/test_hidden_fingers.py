@@ -270,7 +270,8 @@ def test_stretched_fingers_held_together_keep_their_tips_with_the_thumb_folded(t
     each finger's path leaves the finger halfway down in one long step to that centre. Cut at
     that step and continued along the finger, the paths still pass their own knuckles: of the
     four fingertips that the pipeline finds (a candidate within 25 mm), 80 % are reported.
-    Judged by the whole path, as before, at most 40 % are."""
+    Judged by the whole path, as before, at most 40 % are (compared without the step toward a
+    better fit of the depth, `depth_refine`, which also recovers some of those)."""
     cap = _synth(
         run_hpe,
         tmp_path,
@@ -278,10 +279,16 @@ def test_stretched_fingers_held_together_keep_their_tips_with_the_thumb_folded(t
         *("--script", "folded-thumb", "--renderer", "mesh", "--anatomy", "random"),
         *("--seed", "9000", "--hand", "left", "--distance", "0.9", "--out-fps", "10", "--no-wall"),
     )
-    (tmp_path / "whole.json").write_text(json.dumps({"model": {"max_path_step_m": 1.0}}))
+    variants = {
+        "cut": {},
+        "cut, no step": {"depth_refine": False},
+        "whole, no step": {"max_path_step_m": 1.0, "depth_refine": False},
+    }
     kept = {}
-    for name, extra in {"cut": [], "whole": ["--params", str(tmp_path / "whole.json")]}.items():
-        out = tmp_path / f"{name}.h5"
+    for k, (name, model) in enumerate(variants.items()):
+        (tmp_path / f"{k}.json").write_text(json.dumps({"model": model}))
+        out = tmp_path / f"{k}.h5"
+        extra = ["--params", str(tmp_path / f"{k}.json")]
         r = run_hpe("track", str(cap), "-o", str(out), "-q", "--hand", "left", *extra)
         assert r.returncode == 0, r.stderr
         with h5py.File(out) as f, h5py.File(cap / "ground_truth.h5") as gt:
@@ -296,8 +303,8 @@ def test_stretched_fingers_held_together_keep_their_tips_with_the_thumb_folded(t
             found = near(f["candidates"][:][together])
             assert found.sum() >= 10
             kept[name] = float(near(f["fingertips"][:][together])[found].mean())
-    assert kept["cut"] >= 0.8, kept
-    assert kept["whole"] <= 0.4, kept
+    assert kept["cut"] >= 0.8 and kept["cut, no step"] >= 0.8, kept
+    assert kept["whole, no step"] <= 0.4, kept
 
 
 CLAW = _open_then("claw", "[0, 15, -5]")

@@ -1,0 +1,52 @@
+"""A pose the frame's detection cannot check steps to where the model fits the depth better."""
+
+import numpy as np
+import pytest
+
+from hpe_cli.capture.open import CaptureRequest
+from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
+from hpe_cli.commands.track import run_track
+from hpe_cli.io.pose_sequence import read_pose_sequence
+from hpe_cli.model.params import ModelParams
+
+# mesh hands (random anatomies) doing the gesture script, calibrated on the capture
+CAPTURES = [(4508, 0.7, "left"), (4510, 0.55, "right")]
+
+
+@pytest.fixture(scope="module")
+def errors(tmp_path_factory) -> dict[bool, list[float]]:
+    """Mean 21-joint error (mm) of each capture, tracked with and without the step."""
+    root = tmp_path_factory.mktemp("depth-refine")
+    out: dict[bool, list[float]] = {True: [], False: []}
+    for seed, distance_m, hand in CAPTURES:
+        cap = root / f"gestures-{seed}"
+        write_synthetic(
+            cap,
+            script="gestures",
+            seed=seed,
+            hand=hand,
+            distance_m=distance_m,
+            fps=10.0,
+            anatomy="random",
+            renderer="mesh",
+            wall=False,
+        )
+        gt = read_pose_sequence(cap / GROUND_TRUTH).joints
+        for on in (True, False):
+            h5 = root / f"{seed}-{on}.h5"
+            params = ModelParams(depth_refine=on)
+            run_track(CaptureRequest(cap), h5, hand=hand, quiet=True, model_params=params)
+            joints = read_pose_sequence(h5).joints
+            assert np.isfinite(joints).all(axis=(1, 2)).mean() >= 0.9
+            out[on].append(float(np.nanmean(np.linalg.norm(joints - gt, axis=-1)) * 1000))
+    return out
+
+
+def test_gestures_with_few_stretched_fingers_come_nearer_the_truth_with_the_step(errors):
+    """The point, victory and fist frames of a gesture capture leave ICP on the palm free to
+    turn about the palm normal, and the pointing finger's path then fits the wrong chain;
+    stepping toward the placement the depth fits better brings the joints nearer the truth
+    (without → with the step, 2026-12-24: 17.4 → 16.0 and 15.0 → 14.0 mm)."""
+    gain = np.subtract(errors[False], errors[True])
+    assert gain.mean() >= 0.5, errors
+    assert gain.min() >= -0.3, errors
