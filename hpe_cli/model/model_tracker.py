@@ -132,6 +132,7 @@ class ModelTracker:
         self.template: np.ndarray | None = None
         self.normals: np.ndarray | None = None
         self.last_fit = (float("nan"), float("nan"))
+        self.refused = False
         self.template_weak = True
         self.fitted = False  # the template is the hand's whole visible surface (a fit start)
         self.last_t = float("nan")
@@ -297,6 +298,7 @@ class ModelTracker:
         re-initialisation from a reliable detection; else the pose is held."""
         p = self.params
         self.last_fit = (float("nan"), float("nan"))
+        self.refused = False  # a detection was refused: it fits the depth worse
         reliable = self._reliable(res)
         # a fitted start's pose gives way to a detection only if that explains the depth as
         # well (a fist's knuckles around a palm circle on the forearm look like fingers)
@@ -342,6 +344,7 @@ class ModelTracker:
                     return "ok", f"{note}: kept, {fits}"
                 if self._fits_worse(res, (icp.rotation, icp.position), det):
                     self.rotation, self.position = icp.rotation, icp.position
+                    self.refused = True
                     return "ok", f"{note}: kept, {fits}, which fits the depth worse"
                 note += f": {fits}"
         prev_pc = palm_center(self.shape, self.rotation, self.position)
@@ -356,8 +359,13 @@ class ModelTracker:
             # a detection whose own pose explains fewer fingers than a fresh start needs
             # (its palm circle on the forearm, its forearm the wrong way) does not restart
             if n_det >= max(n_held, p.min_fingers_for_detection):
-                self._init_from_detection(res)
-                return "reinitialised", note
+                det = self._detected(res, self.rotation)
+                if not self._fits_worse(res, (self.rotation, self.position), det):
+                    self._init_from_detection(res)
+                    return "reinitialised", note
+                # a fist's knuckles around a palm circle on the forearm fit as fingers
+                self.refused = True
+                return "held", f"{note}; the detection fits the depth worse: global pose held"
             note += f"; {n_held} fingers fit the held pose, {n_det} the detection"
         return "held", note + "; global pose held"
 
@@ -750,6 +758,7 @@ class ModelTracker:
                 note = f"{n_held} fingers fit the tracked pose, {best[0]} the detected one, "
                 note += "which fits the depth worse: kept"
                 best = None
+                self.refused = True
             if best is not None:
                 n_c, keep_palm, pos = best
                 paths, tips = self._assign(res, rot_d, pos)
@@ -763,7 +772,7 @@ class ModelTracker:
             and status in ("ok", "held")
             and not fresh
             and self.camera is not None
-            and not self._reliable(res)
+            and (self.refused or not self._reliable(res))
         ):
             refined = self._refine_by_depth(res, rot, pos)
             if refined is not None:

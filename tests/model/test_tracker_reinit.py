@@ -114,3 +114,42 @@ def test_a_detection_that_more_fingers_fit_overrides_a_pose_the_depth_cannot_tel
     err = np.linalg.norm(est - gt, axis=2).mean(axis=1)
     assert np.isfinite(err).all()
     assert err[1:3].max() < 0.03, np.round(err * 1000)
+
+
+def test_a_fist_after_a_failed_icp_is_held_rather_than_restarted_on_the_forearm(tmp_path):
+    """`hidden`'s fist (a right mesh hand at 0.77 m, random anatomy 9402, one of the seeds
+    `bench/accuracy.py --first-seed 9400` reports): the palm ICP fails as the hand closes,
+    and the fist's knuckles around a palm circle on the forearm count as four stretched
+    fingers, enough for a fresh detection. That restart put the wrist 72–93 mm off for the
+    fist's eight frames (joints 74.8 mm; 60.7 over the capture). The detection fits the depth
+    worse than the held pose, which is kept and steps toward the depth instead: the wrist
+    within 25 mm on each of those frames (5–17 mm; joints 14.3, 19.8 over the capture)."""
+    from hpe_cli.model.params import ModelParams
+
+    cap = tmp_path / "cap"
+    write_synthetic(
+        cap,
+        script="hidden",
+        seed=9402,
+        hand="right",
+        distance_m=0.7666666666666666,
+        fps=10.0,
+        anatomy="random",
+        renderer="mesh",
+        wall=False,
+    )
+    gt = read_pose_sequence(cap / GROUND_TRUTH)
+    fist = (gt.timestamps >= 1.0) & (gt.timestamps <= 1.7)
+    wrist = {}
+    # an override margin no detection exceeds turns the check off
+    for name, params in {
+        "check": ModelParams(),
+        "none": ModelParams(override_depth_margin_m=1.0),
+    }.items():
+        out = tmp_path / f"{name}.h5"
+        run_track(CaptureRequest(cap), out, hand="right", quiet=True, model_params=params)
+        joints = read_pose_sequence(out).joints[fist]
+        wrist[name] = np.linalg.norm(joints[:, 0] - gt.joints[fist, 0], axis=-1) * 1000
+    assert fist.sum() == 8
+    assert (wrist["check"] < 25.0).all(), wrist
+    assert (wrist["none"] > 50.0).all(), wrist
