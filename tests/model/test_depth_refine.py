@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 
 from hpe_cli.capture.open import CaptureRequest
-from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
+from hpe_cli.commands.synth import GROUND_TRUTH
 from hpe_cli.commands.track import run_track
 from hpe_cli.io.pose_sequence import read_pose_sequence
 from hpe_cli.model.params import ModelParams
+from tests.synth_captures import random_hand
 
 # mesh hands (random anatomies) doing the gesture script, calibrated on the capture
 CAPTURES = [(4508, 0.7, "left"), (4510, 0.55, "right")]
@@ -20,17 +21,7 @@ def errors(tmp_path_factory) -> dict[bool, list[float]]:
     out: dict[bool, list[float]] = {True: [], False: []}
     for seed, distance_m, hand in CAPTURES:
         cap = root / f"gestures-{seed}"
-        write_synthetic(
-            cap,
-            script="gestures",
-            seed=seed,
-            hand=hand,
-            distance_m=distance_m,
-            fps=10.0,
-            anatomy="random",
-            renderer="mesh",
-            wall=False,
-        )
+        random_hand(cap, "gestures", seed, hand, distance_m, "mesh")
         gt = read_pose_sequence(cap / GROUND_TRUTH).joints
         for on in (True, False):
             h5 = root / f"{seed}-{on}.h5"

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hpe_cli.capture import open_capture
-from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
+from hpe_cli.commands.synth import GROUND_TRUTH
 from hpe_cli.io.pose_sequence import read_pose_sequence
 from hpe_cli.model.backward_tracking import BackwardFill
 from hpe_cli.model.calibration import average_profile
@@ -13,6 +13,7 @@ from hpe_cli.model.model_tracker import ModelTracker
 from hpe_cli.model.params import ModelParams
 from hpe_cli.pipeline.frame_pipeline import FramePipeline
 from hpe_cli.pipeline.params import Params
+from tests.synth_captures import random_hand
 
 PALM = [0, *(TIP_JOINTS[1:] - 3)]  # the wrist and the MCPs of index … little
 # no detection can start the model: it needs more fingers than a hand has
@@ -22,16 +23,7 @@ NO_DETECTION = ModelParams(min_fingers_for_detection=6)
 def _track(root, script: str, seed: int, renderer: str, params: ModelParams):
     cap_dir = root / f"{script}-{renderer}-{seed}"
     if not cap_dir.exists():  # rendered once per module
-        write_synthetic(
-            cap_dir,
-            script=script,
-            seed=seed,
-            anatomy="random",
-            renderer=renderer,
-            distance_m=0.6,
-            fps=10.0,
-            wall=False,
-        )
+        random_hand(cap_dir, script, seed, "right", 0.6, renderer)
     gt = read_pose_sequence(cap_dir / GROUND_TRUTH)
     with open_capture(cap_dir) as cap:
         pipeline = FramePipeline(cap.camera, Params(), "right")
@@ -118,17 +110,7 @@ def test_a_fit_explains_the_forearm_past_the_wrist_and_places_the_palm_on_the_ha
     from hpe_cli.commands.track import run_track
 
     cap = tmp_path / "cap"
-    write_synthetic(
-        cap,
-        script="fist-only",
-        seed=seed,
-        hand=hand,
-        distance_m=distance_m,
-        fps=10.0,
-        anatomy="random",
-        renderer="mesh",
-        wall=False,
-    )
+    random_hand(cap, "fist-only", seed, hand, distance_m, "mesh")
     gt = read_pose_sequence(cap / GROUND_TRUTH).joints
     wrist = {}
     for radius in (ModelParams().forearm_radius_m, 0.0):

@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from hpe_cli.capture.open import CaptureRequest
-from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
+from hpe_cli.commands.synth import GROUND_TRUTH
 from hpe_cli.commands.track import run_track
 from hpe_cli.io.pose_sequence import read_pose_sequence
+from tests.synth_captures import random_hand
 
 MCP = [5, 9, 13, 17]
 
@@ -31,18 +32,7 @@ def test_the_palm_stays_on_the_hand_when_the_palm_circle_jumps_to_the_forearm(
     of the capture. The fitted palm stays unless the detection explains clearly more
     fingers: the knuckles (MCPs) stay within 30 mm of the truth on every frame."""
     cap = tmp_path / "cap"
-    write_synthetic(
-        cap,
-        script=script,
-        seed=seed,
-        hand="right",
-        distance_m=distance_m,
-        fps=10.0,
-        max_frames=frames,
-        anatomy="random",
-        renderer="mesh",
-        wall=False,
-    )
+    random_hand(cap, script, seed, "right", distance_m, "mesh", max_frames=frames)
     out = tmp_path / "poses.h5"
     run_track(CaptureRequest(cap), out, quiet=True)
     est = read_pose_sequence(out).joints[:, MCP]
@@ -61,17 +51,7 @@ def test_the_palm_does_not_slide_along_itself_while_the_fingers_bend(tmp_path):
     from hpe_cli.model.params import ModelParams
 
     cap = tmp_path / "cap"
-    write_synthetic(
-        cap,
-        script="relaxed",
-        seed=6000,
-        hand="right",
-        distance_m=0.5,
-        fps=10.0,
-        anatomy="random",
-        renderer="capsules",
-        wall=False,
-    )
+    random_hand(cap, "relaxed", 6000, "right", 0.5, "capsules")
     gt = read_pose_sequence(cap / GROUND_TRUTH).joints[:, 0]
     err = {}
     for gain in (ModelParams().detection_gain, 0.0):
@@ -96,17 +76,7 @@ def test_a_detection_that_more_fingers_fit_overrides_a_pose_the_depth_cannot_tel
     (`override_depth_margin_m`): from the second frame on, the joints lie within 30 mm on
     average (with no margin, frames 1 and 2 stayed 83 mm off)."""
     cap = tmp_path / "cap"
-    write_synthetic(
-        cap,
-        script="relaxed",
-        seed=7101,
-        hand="left",
-        distance_m=0.7,
-        fps=10.0,
-        anatomy="random",
-        renderer="mesh",
-        wall=False,
-    )
+    random_hand(cap, "relaxed", 7101, "left", 0.7, "mesh")
     out = tmp_path / "poses.h5"
     run_track(CaptureRequest(cap), out, quiet=True)  # calibrated on all its frames
     est = read_pose_sequence(out).joints
@@ -127,17 +97,7 @@ def test_a_fist_after_a_failed_icp_is_held_rather_than_restarted_on_the_forearm(
     from hpe_cli.model.params import ModelParams
 
     cap = tmp_path / "cap"
-    write_synthetic(
-        cap,
-        script="hidden",
-        seed=9402,
-        hand="right",
-        distance_m=0.7666666666666666,
-        fps=10.0,
-        anatomy="random",
-        renderer="mesh",
-        wall=False,
-    )
+    random_hand(cap, "hidden", 9402, "right", 0.7666666666666666, "mesh")
     gt = read_pose_sequence(cap / GROUND_TRUTH)
     fist = (gt.timestamps >= 1.0) & (gt.timestamps <= 1.7)
     wrist = {}
