@@ -815,11 +815,12 @@ class ModelTracker:
         """One step of a local search from the pose (rot, pos): turned about the palm normal
         through the palm centre by ±`depth_refine_turn_step_deg`, or moved across or along
         the palm by ±`depth_refine_shift_step_m`, whichever agrees best with the frame's
-        depth both ways (`_fit_cost`, its fingers aligned to the candidates they fit at that
-        placement, the others curled to fit the depth); None unless that is better than the
-        pose by `depth_refine_margin_m`. Taken frame after frame, the steps follow a hand
-        whose few stretched fingers ICP on the palm cannot orient: the step that moves a
-        pointing finger's path onto another chain changes which finger it is."""
+        depth both ways (`_fit_costs`: the candidates assigned and aligned again at each
+        placement, the other fingers posed the way that fits best at (rot, pos), curled or
+        all curled); None unless that is better than the pose by `depth_refine_margin_m`.
+        Taken frame after frame, the steps follow a hand whose few stretched fingers ICP on
+        the palm cannot orient: the step that moves a pointing finger's path onto another
+        chain changes which finger it is."""
         from hpe_cli.model.rotations import matrices_about
 
         p = self.params
