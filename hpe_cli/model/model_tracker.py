@@ -355,11 +355,11 @@ class ModelTracker:
             return "lost", f"detection {jump * 1000:.0f} mm from the hand"
         if reliable and self._could_start(res):
             n_held = self._n_fit(res, self.rotation, self.position)
-            n_det = self._n_fit(res, *self._detected(res, self.rotation))
+            det = self._detected(res, self.rotation)
+            n_det = self._n_fit(res, *det)
             # a detection whose own pose explains fewer fingers than a fresh start needs
             # (its palm circle on the forearm, its forearm the wrong way) does not restart
             if n_det >= max(n_held, p.min_fingers_for_detection):
-                det = self._detected(res, self.rotation)
                 if not self._fits_worse(res, (self.rotation, self.position), det):
                     self._init_from_detection(res)
                     return "reinitialised", note
@@ -444,7 +444,7 @@ class ModelTracker:
         the hand's points farther than `fit_start_far_m` from the model (not a hand: a desk
         edge, an arm, a lap), or when the palm circle is not of the calibrated size. `fit`:
         the frame's `_fit_frame`, if already made."""
-        from hpe_cli.model.explained_depth import model_capsules, rigid_fit_costs, surface_distance
+        from hpe_cli.model.explained_depth import model_capsules, surface_distance
         from hpe_cli.model.rotations import matrices_about
 
         p, pre = self.params, res.pre
@@ -456,8 +456,7 @@ class ModelTracker:
         fit = fit if fit is not None else self._fit_frame(res)
         if fit is None:
             return None
-        pts, args = fit
-        tol, miss, clip = p.hidden_depth_tolerance_m, p.hidden_miss_m, p.unexplained_clip_m
+        pts = fit[0]
         forearm = (p.forearm_radius_m, p.forearm_length_m)
         base = detected_rotation(
             res, self.hand, None, p.min_fingers_for_detection, p.min_fingers_for_thumb_side
@@ -481,12 +480,7 @@ class ModelTracker:
 
         def costs(q: np.ndarray, joints: np.ndarray) -> np.ndarray:
             rots, poss = place(q)
-            return np.stack(
-                [
-                    rigid_fit_costs(self.shape, j, rots, poss, pts, *args, clip, tol, miss, forearm)
-                    for j in joints
-                ]
-            ).min(axis=0)
+            return np.stack([self._rigid_costs(j, rots, poss, fit) for j in joints]).min(axis=0)
 
         # a coarse grid (steps doubled, fingers three quarters curled), then each of the
         # best placements refined by a local search that halves its steps twice
@@ -585,27 +579,24 @@ class ModelTracker:
         """Both-way disagreement (m) of the model posed as `joints` (21, 3) camera m with the
         frame (`_fit_frame`, `rigid_fit_costs` in place): its hand points to the model with
         its forearm, and the model's surface to the depth; nan without enough points."""
-        from hpe_cli.model.explained_depth import rigid_fit_costs
-
-        p = self.params
         fit = self._fit_frame(res) if res.seg is not None else None
         if fit is None or not np.isfinite(joints).all():
             return float("nan")
+        return float(self._rigid_costs(joints, np.eye(3)[None], np.zeros((1, 3)), fit)[0])
+
+    def _rigid_costs(
+        self, joints_hand: np.ndarray, rots: np.ndarray, poss: np.ndarray, fit: tuple
+    ) -> np.ndarray:
+        """`rigid_fit_costs` (K,) m of the hand posed as `joints_hand` (21, 3) m in the hand
+        frame, placed K ways (rots (K, 3, 3), wrists poss (K, 3) camera m), against the frame's
+        `_fit_frame`, with the tracker's tolerances and its forearm."""
+        from hpe_cli.model.explained_depth import rigid_fit_costs
+
+        p = self.params
         pts, args = fit
-        return float(
-            rigid_fit_costs(
-                self.shape,
-                joints,
-                np.eye(3)[None],
-                np.zeros((1, 3)),
-                pts,
-                *args,
-                p.unexplained_clip_m,
-                p.hidden_depth_tolerance_m,
-                p.hidden_miss_m,
-                (p.forearm_radius_m, p.forearm_length_m),
-            )[0]
-        )
+        look = (p.unexplained_clip_m, p.hidden_depth_tolerance_m, p.hidden_miss_m)
+        forearm = (p.forearm_radius_m, p.forearm_length_m)
+        return rigid_fit_costs(self.shape, joints_hand, rots, poss, pts, *args, *look, forearm)
 
     def _fit_frame(self, res) -> tuple[np.ndarray, tuple] | None:
         """What a fit compares a placement with: at most `fit_start_points` of the frame's
@@ -645,27 +636,14 @@ class ModelTracker:
         """`_fit_cost`'s disagreements (m) of the ways the model's fingers are posed at (rot,
         pos), and their joints (len(ways), 21, 3) m in the hand frame: way 0 aligns the
         fingers to the candidates they fit and curls the others, way 1 curls every finger."""
-        from hpe_cli.model.explained_depth import rigid_fit_costs
-
-        p = self.params
-        pts, args = fit
         paths, tips = self._assign(res, rot, pos)
         none = [None] * 5
         posed = [
             self._pose_chains(res, rot, pos, none if w else paths, tips, self.relaxed, gain=1.0)[0]
             for w in ways
         ]
-        tol, miss, clip = p.hidden_depth_tolerance_m, p.hidden_miss_m, p.unexplained_clip_m
-        forearm = (p.forearm_radius_m, p.forearm_length_m)
         both, _ = forward_kinematics(self.shape, np.stack(posed))
-        costs = [
-            float(
-                rigid_fit_costs(
-                    self.shape, j, rot[None], pos[None], pts, *args, clip, tol, miss, forearm
-                )[0]
-            )
-            for j in both
-        ]
+        costs = [float(self._rigid_costs(j, rot[None], pos[None], fit)[0]) for j in both]
         return costs, both
 
     def _shifted(self, res, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
