@@ -6,13 +6,14 @@ import pytest
 
 from hpe_cli.capture import open_capture
 from hpe_cli.commands.calibrate import calibrate_capture
-from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
+from hpe_cli.commands.synth import GROUND_TRUTH
 from hpe_cli.io.pose_sequence import read_pose_sequence
 from hpe_cli.model.anatomy import AVERAGE_HAND_BREADTH_MM
 from hpe_cli.model.calibration import FrameCalibration, average_profile
 from hpe_cli.model.hand_model import HandShape
 from hpe_cli.model.params import ModelParams
 from hpe_cli.pipeline.params import Params
+from tests.synth_captures import random_hand
 
 
 def _true_lengths(cap_dir) -> np.ndarray:
@@ -28,16 +29,7 @@ def test_a_fist_scales_the_average_hand_by_its_palm_not_by_its_folded_thumb(
     tmp_path, script, seed, renderer, distance_m
 ):
     cap_dir = tmp_path / "cap"
-    write_synthetic(
-        cap_dir,
-        script=script,
-        seed=seed,
-        anatomy="random",
-        renderer=renderer,
-        distance_m=distance_m,
-        fps=10.0,
-        wall=False,
-    )
+    random_hand(cap_dir, script, seed, "right", distance_m, renderer)
     with open_capture(cap_dir) as cap:
         cal = calibrate_capture(cap, Params(), ModelParams(), "right", quiet=True, average="always")
     got = cal.profile.shape.finger_lengths

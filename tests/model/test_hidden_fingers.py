@@ -25,6 +25,7 @@ from hpe_cli.model.profile import Profile, write_profile
 from hpe_cli.synth import synthesize
 from hpe_cli.synth.raycast import HAND_LABELS
 from hpe_cli.synth.script import GESTURES, PoseTrack
+from tests.synth_captures import random_hand
 
 P = ModelParams()
 FOLDED = np.deg2rad(
@@ -346,23 +347,13 @@ def test_a_finger_aligned_to_a_knuckle_the_depth_does_not_bear_out_curls_to_fit_
     (`ModelParams.aligned_depth_check`), the 21 joints come at least 3 mm nearer the truth
     (14.5 mm; 19.4 without), with no more false fingertips (0.03 a frame; 0.13 without)."""
     from hpe_cli.capture.open import CaptureRequest
-    from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
+    from hpe_cli.commands.synth import GROUND_TRUTH
     from hpe_cli.commands.track import run_track
     from hpe_cli.evaluation.metrics import evaluate
     from hpe_cli.io.pose_sequence import read_pose_sequence
 
     cap = tmp_path / "cap"
-    write_synthetic(
-        cap,
-        script="fist-only",
-        seed=9600,
-        hand="right",
-        distance_m=0.5,
-        fps=10.0,
-        anatomy="random",
-        renderer="capsules",
-        wall=False,
-    )
+    random_hand(cap, "fist-only", 9600, "right", 0.5, "capsules")
     gt = read_pose_sequence(cap / GROUND_TRUTH)
     got = {}
     for check in (True, False):

@@ -7,10 +7,11 @@ import dataclasses
 import numpy as np
 
 from hpe_cli.capture import open_capture
-from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
+from hpe_cli.commands.synth import GROUND_TRUTH
 from hpe_cli.io.pose_sequence import read_pose_sequence
 from hpe_cli.pipeline.frame_pipeline import FramePipeline
 from hpe_cli.pipeline.params import Params
+from tests.synth_captures import random_hand
 
 
 def _palm_errors_mm(cap, params: Params) -> np.ndarray:
@@ -31,18 +32,7 @@ def test_a_claws_palm_centre_is_on_the_palm_not_the_forearm(tmp_path):
     palm centre within 25 mm of the truth in all but one frame (it was 50–60 mm off, on the
     wrist, with the circle searched within hand_reach_m of the fingertips only)."""
     cap = tmp_path / "claw"
-    write_synthetic(
-        cap,
-        script="claw-pinch",
-        seed=3000,
-        hand="right",
-        distance_m=0.77,
-        fps=10.0,
-        anatomy="random",
-        renderer="mesh",
-        wall=False,
-        max_frames=20,
-    )
+    random_hand(cap, "claw-pinch", 3000, "right", 0.77, "mesh", max_frames=20)
     claw = slice(12, 20)
     err = _palm_errors_mm(cap, Params())[claw]
     assert np.isfinite(err).all()
