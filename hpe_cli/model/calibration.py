@@ -363,6 +363,11 @@ def calibrate_frame(
     n_tips = int(np.isfinite(tips[:, 0]).sum())
     if n_tips < 5 or res.identity is None or not res.identity.confident:
         return refused(params.missing_finger_score * n_tips / 5, f"{n_tips} of 5 fingers found")
+    # the knuckles are placed on straight lines back from the tips: a bent finger's line
+    # runs short and tilts the hand's axis (frames bending 40–70° put the wrist 25–80 mm off)
+    bend = np.nanmedian(bends[1:]) if np.isfinite(bends[1:]).any() else np.nan
+    if bend > params.max_calibration_bend_deg:
+        return refused(0.5, f"fingers bent (median path bend {bend:.0f}°)")
     px_per_m = camera.fx / pre.palm_surface[2]
     tips_px = camera.project(tips)
     d = find_defects(pre.mask, pre.roi[:2], tips_px, px_per_m, params)
@@ -447,7 +452,6 @@ def calibrate_frame(
     gap = np.minimum(d.depth_m / params.full_gap_depth_m, 1.0).mean()  # deep gaps score in full
     # stretched: the median bend of the four fingers' paths (the thumb's path curves into the
     # palm even when stretched)
-    bend = np.nanmedian(bends[1:])
     straight = 1.0 - np.clip(bend / params.bent_finger_deg, 0.0, 1.0) if np.isfinite(bend) else 0.5
     score = float(0.5 + 0.5 * gap * straight)
     return FrameCalibration(

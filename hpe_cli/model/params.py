@@ -44,6 +44,7 @@ class ModelParams:
     min_thumb_path_points: int = 3  # a shorter thumb path does not show where it leaves the palm
     full_gap_depth_m: float = 0.03  # finger gaps this deep (spread fingers) score in full
     bent_finger_deg: float = 60.0  # a finger path bending this much scores nothing as stretched
+    max_calibration_bend_deg: float = 40.0  # a frame whose median finger path bends more: bent
     min_bend_path_points: int = 6  # a finger path shorter than this has no measurable bend
     missing_finger_score: float = 0.1  # frames missing fingers score this × the fraction of 5 found
     bent_length_margin: float = 0.1  # a finger this much shorter than its longest is bent

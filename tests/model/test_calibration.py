@@ -218,3 +218,35 @@ def test_every_finger_gap_is_found_even_where_the_hull_skips_a_fingertip(middle_
         # without the search below the line the gaps beside the middle finger are missed
         strict = ModelParams(max_tip_inside_hull_m=0.0)
         assert find_defects(mask, (0, 0), tips, px_per_m, strict) is None
+
+
+def test_a_frame_whose_fingers_bend_does_not_calibrate(tmp_path):
+    """A relaxed hand curling its fingers still shows five tips and the gaps between them, but
+    the knuckles placed on straight lines back from bent fingers tilt the hand: each frame
+    refused for its bend that would qualify without the rule puts the wrist more than 30 mm
+    off (45–57 mm here), while the frames that qualify put it within 15 mm on the median. A
+    capture that never opens (`no-open`) had only such frames qualify, and was tracked
+    50–70 mm off with them."""
+    from hpe_cli.capture import open_capture
+    from hpe_cli.model.calibration import calibrate_frame
+    from hpe_cli.pipeline.frame_pipeline import FramePipeline
+    from hpe_cli.pipeline.params import Params
+    from tests.synth_captures import random_hand
+
+    d = random_hand(tmp_path / "relaxed", "relaxed", 4520, "left", 0.6, "mesh")
+    _, joints = _truth(d)
+    unlimited = ModelParams(max_calibration_bend_deg=180.0)
+    with open_capture(d) as cap:
+        pipe = FramePipeline(cap.camera, Params(), "left")
+        results = [pipe.process_frame(fr) for fr in cap]
+        cals = [
+            calibrate_frame(r, cap.camera, "left", ModelParams(), i) for i, r in enumerate(results)
+        ]
+        bent = [c.index for c in cals if c.reason.startswith("fingers bent")]
+        assert bent, [(c.index, c.reason) for c in cals]
+        unbent = [calibrate_frame(results[i], cap.camera, "left", unlimited, i) for i in bent]
+    # without the rule, some of them qualify (the others fail a later one)
+    off = [np.linalg.norm(c.position - joints[c.index, 0]) for c in unbent if c.ok]
+    assert off and min(off) > 0.030, np.round(np.array(off) * 1000)
+    err = [np.linalg.norm(c.position - joints[c.index, 0]) for c in cals if c.ok]
+    assert len(err) >= 3 and np.median(err) < WRIST_BOUND_M, np.round(np.array(err) * 1000)
