@@ -361,8 +361,11 @@ def calibrate_frame(
         )
 
     n_tips = int(np.isfinite(tips[:, 0]).sum())
-    if n_tips < 5 or res.identity is None or not res.identity.confident:
+    if n_tips < 5:
         return refused(params.missing_finger_score * n_tips / 5, f"{n_tips} of 5 fingers found")
+    if res.identity is None or not res.identity.confident:
+        # five tips, but no gap between them wide enough to tell the thumb
+        return refused(params.missing_finger_score, "no gap tells which finger is the thumb")
     # the knuckles are placed on straight lines back from the tips: a bent finger's line
     # runs short and tilts the hand's axis (frames bending 40–70° put the wrist 25–80 mm off)
     bend = np.nanmedian(bends[1:]) if np.isfinite(bends[1:]).any() else np.nan

@@ -250,3 +250,21 @@ def test_a_frame_whose_fingers_bend_does_not_calibrate(tmp_path):
     assert off and min(off) > 0.030, np.round(np.array(off) * 1000)
     err = [np.linalg.norm(c.position - joints[c.index, 0]) for c in cals if c.ok]
     assert len(err) >= 3 and np.median(err) < WRIST_BOUND_M, np.round(np.array(err) * 1000)
+
+
+def test_five_tips_whose_thumb_no_gap_tells_are_refused_for_that(open_hands):
+    """A frame whose five tips the identity could not order by the thumb's gap says so, not
+    "5 of 5 fingers found"."""
+    from dataclasses import replace
+
+    from hpe_cli.capture import open_capture
+    from hpe_cli.model.calibration import calibrate_frame
+    from hpe_cli.pipeline.frame_pipeline import FramePipeline
+    from hpe_cli.pipeline.params import Params
+
+    cap = open_capture(open_hands["right"])
+    res = FramePipeline(cap.camera, Params(), "right").process(cap.frame(0).depth_m)
+    assert calibrate_frame(res, cap.camera, "right", ModelParams()).ok
+    unsure = replace(res, identity=replace(res.identity, confident=False))
+    c = calibrate_frame(unsure, cap.camera, "right", ModelParams())
+    assert not c.ok and c.reason == "no gap tells which finger is the thumb"
