@@ -55,6 +55,7 @@ class FrameCalibration:
     tip_radii_m: np.ndarray = field(default_factory=lambda: np.full(5, np.nan))
     thumb_side: float = float("nan")  # +1: where a right hand's thumb is, palm to the camera
     bends_deg: np.ndarray = field(default_factory=lambda: np.full(5, np.nan))  # path bends
+    thumb_reach: float = float("nan")  # thumb tip ↔ palm centre in its plane, palm radii
 
 
 def find_defects(
@@ -419,7 +420,10 @@ def calibrate_frame(
         return refused(0.5, "no thumb path")
     to_thumb = tips[0] - pre.palm_center
     in_plane = to_thumb - (to_thumb @ res.seg.palm_normal) * res.seg.palm_normal
-    if np.linalg.norm(in_plane) < params.min_thumb_reach_palm_ratio * pre.palm_radius_m:
+    ident = res.identity
+    thumb_deg = float(ident.angles_deg[ident.slot[0]] * ident.thumb_side)
+    thumb_reach = float(np.linalg.norm(in_plane) / pre.palm_radius_m)
+    if thumb_reach < params.min_thumb_reach_palm_ratio or thumb_deg > params.max_thumb_angle_deg:
         # its side of the palm and its length would both be wrong
         return refused(0.5, "thumb folded across the palm")
     hit = _path_entry(tpath, pre.palm_center, params.thumb_mcp_palm_ratio * pre.palm_radius_m)
@@ -473,6 +477,7 @@ def calibrate_frame(
         np.array([res.tips.radius_m[j] if j >= 0 else np.nan for j in res.identity.slot]),
         float(res.identity.thumb_side),
         bends,
+        thumb_reach,
     )
 
 
@@ -531,6 +536,10 @@ def combine(
     """The best qualifying frames (score within the margin of the best, at most
     max_calibration_frames) averaged into a profile; returns the profile and those frames.
 
+    Frames whose thumb tip lies at least `stretched_thumb_reach_palm_ratio` palm radii out of
+    the palm centre come first: where any does, the others (a thumb close beside the palm,
+    which `calibrate_frame` lets qualify down to `min_thumb_reach_palm_ratio`) are set aside.
+
     Stretched fingers are the longest a capture shows: a frame in which any finger's MCP → tip
     distance is more than `bent_length_margin` short of that finger's
     `stretched_length_percentile` (90th) percentile over the qualifying frames has that finger
@@ -540,6 +549,14 @@ def combine(
     good = [c for c in cals if c.ok]
     if not good:
         raise ValueError("no frame qualifies")
+    # a thumb close beside the palm is measured less well than one stretched out of it: such
+    # frames count only where no frame shows the thumb out
+    out = [c for c in good if c.thumb_reach >= params.stretched_thumb_reach_palm_ratio]
+    if out:
+        for c in good:
+            if c.thumb_reach < params.stretched_thumb_reach_palm_ratio:
+                c.ok, c.reason = False, "thumb close to the palm (other frames show it out)"
+        good = out
     qualified = list(good)
     n_qualified = len(good)
     lengths = np.array([c.finger_lengths for c in good])

@@ -18,9 +18,13 @@ class ModelParams:
     # line between the tips) if it lies at most this much deeper inside the hull than most
     max_tip_inside_hull_m: float = 0.01  # a skipped tip this close to the hull is stretched
     thumb_mcp_palm_ratio: float = 1.35  # thumb MCP: this × inscribed palm radius from its centre
-    # a stretched thumb's tip lies about 2.5 palm radii from the palm centre in the palm's
-    # plane, one folded across the palm about 1.3
-    min_thumb_reach_palm_ratio: float = 1.8  # a thumb tip nearer (in the palm plane) is folded
+    # a stretched thumb's tip lies 1.3–3.1 palm radii from the palm centre in the palm's plane
+    # (broad hands the least; 20 random anatomies, both renderers), 45–100° round from the
+    # hand's axis; the tip seen in its place when it folds across the palm 0.3–2.3 radii out,
+    # mostly 100–170° round
+    min_thumb_reach_palm_ratio: float = 1.2  # a thumb tip nearer (in the palm plane) is folded
+    max_thumb_angle_deg: float = 110.0  # a thumb tip farther round from the axis is folded
+    stretched_thumb_reach_palm_ratio: float = 1.8  # frames with the thumb this far out come first
     web_offset_ratio: float = 0.35  # finger web lies this × proximal phalanx distal of the MCP
     max_web_asymmetry_m: float = 0.012  # webs either side of a finger differing more: one touches
     web_arc_tolerance_m: float = 0.004  # a web this far distal of the knuckle arc is a contact

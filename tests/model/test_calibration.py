@@ -268,3 +268,42 @@ def test_five_tips_whose_thumb_no_gap_tells_are_refused_for_that(open_hands):
     unsure = replace(res, identity=replace(res.identity, confident=False))
     c = calibrate_frame(unsure, cap.camera, "right", ModelParams())
     assert not c.ok and c.reason == "no gap tells which finger is the thumb"
+
+
+def test_an_open_hand_whose_thumb_lies_close_to_the_palm_calibrates(tmp_path):
+    """An open hand whose thumb stretches close beside the palm (its tip 1.5–1.8 palm radii
+    from the palm centre in the palm's plane, 45–100° round from the hand's axis like any
+    stretched thumb's) calibrates, its thumb measured within 8 mm: a rule of 1.8 radii alone
+    took such thumbs for folded and refused a broad hand's every frame. A thumb folded across
+    the palm lies 100–170° round (`four`, test above)."""
+    from hpe_cli.capture import open_capture
+    from hpe_cli.model.calibration import calibrate_frame
+    from hpe_cli.pipeline.frame_pipeline import FramePipeline
+    from hpe_cli.pipeline.params import Params
+    from tests.synth_captures import random_hand
+
+    d = random_hand(tmp_path / "open", "calibration", 5224, "right", 0.8, "capsules", max_frames=4)
+    truth, _ = _truth(d)
+    radius_only = ModelParams(min_thumb_reach_palm_ratio=1.8, max_thumb_angle_deg=180.0)
+    with open_capture(d) as cap:
+        pipe = FramePipeline(cap.camera, Params(), "right")
+        results = [pipe.process_frame(fr) for fr in cap]
+        cals = [
+            calibrate_frame(r, cap.camera, "right", ModelParams(), i) for i, r in enumerate(results)
+        ]
+        old = [
+            calibrate_frame(r, cap.camera, "right", radius_only, i) for i, r in enumerate(results)
+        ]
+    assert all(c.ok for c in cals), [(c.index, c.reason) for c in cals]
+    assert sum(c.reason == "thumb folded across the palm" for c in old) >= len(old) / 2
+    thumb = np.median([c.finger_lengths[0] for c in cals])
+    assert abs(thumb - truth.shape.finger_lengths[0]) < 0.008, thumb
+    # where some frame shows the thumb out of the palm, the profile is made of those
+    from hpe_cli.model.calibration import combine
+
+    out = ModelParams().stretched_thumb_reach_palm_ratio
+    reach = [c.thumb_reach for c in cals]
+    assert min(reach) < out <= max(reach), reach  # here 1.5–1.8: one frame shows it out
+    _, used = combine(cals, "right", ModelParams())
+    assert used and all(c.thumb_reach >= out for c in used), reach
+    assert all(c.reason.startswith("thumb close") for c in cals if c.thumb_reach < out)
