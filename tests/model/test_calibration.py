@@ -225,8 +225,8 @@ def test_a_frame_whose_fingers_bend_does_not_calibrate(tmp_path):
     the knuckles placed on straight lines back from bent fingers tilt the hand: each frame
     refused for its bend that would qualify without the rule puts the wrist more than 30 mm
     off (45–57 mm here), while the frames that qualify put it within 15 mm on the median. A
-    capture that never opens (`no-open`) had only such frames qualify, and was tracked
-    50–70 mm off with them."""
+    capture that never opens (`no-open`, design seed 7231) had only such a frame qualify, and
+    was tracked 70.6 mm off with it."""
     from hpe_cli.capture import open_capture
     from hpe_cli.model.calibration import calibrate_frame
     from hpe_cli.pipeline.frame_pipeline import FramePipeline
