@@ -119,6 +119,20 @@ def partials(out: Path) -> list[str]:
     return glob.glob(str(out.with_name(f".{out.name}.*.partial")))
 
 
+def flushed_frames(out: Path) -> int:
+    """Frames a running writer has flushed to `out`'s temporary (0 while none is readable).
+
+    Read without HDF5's file lock, which the writer holds; a read that catches the file
+    between flushes fails and counts as none yet."""
+    for name in partials(out):
+        try:
+            with h5py.File(name, "r", locking=False) as f:
+                return int(f["timestamps"].shape[0])
+        except (OSError, KeyError, RuntimeError):
+            pass
+    return 0
+
+
 def pose_file(path: Path) -> dict:
     """The root attributes and per-frame dataset lengths of a pose file (h5py)."""
     with h5py.File(path, "r") as f:
@@ -272,8 +286,7 @@ def test_a_signal_keeps_the_frames_so_far_in_a_valid_incomplete_file(
 ):
     out = tmp_path / "out.h5"
     p = start_hpe("track", long_capture, "-o", out, "--profile", profile)
-    wait_for(lambda: partials(out), what="the temporary", p=p)
-    time.sleep(1.5)  # some frames done
+    wait_for(lambda: flushed_frames(out), what="frames in the temporary", p=p)
     assert p.poll() is None, "the run ended before the signal"
     rc, err, took = stop(p, sig)
     assert rc == code, err
@@ -301,8 +314,7 @@ def test_an_interrupted_force_rerun_keeps_the_complete_output(
     shutil.copy2(poses, out)
     before = checksums(out)
     p = start_hpe("track", long_capture, "-o", out, "--force", "--profile", profile, "-q")
-    wait_for(lambda: partials(out), what="the temporary", p=p)
-    time.sleep(1.0)
+    wait_for(lambda: flushed_frames(out), what="frames in the temporary", p=p)
     rc, err, _ = stop(p, signal.SIGINT)
     assert rc == 130, err
     no_traceback(err)
@@ -529,8 +541,7 @@ def test_an_interrupted_run_resumes_to_the_uninterrupted_result(tmp_path, profil
     assert r.returncode == 0, r.stderr
     out = tmp_path / "out"
     p = start_hpe(*args, "-o", out)
-    wait_for(lambda: (out / "A.h5").exists() and partials(out / "C.h5"), 120, "A done, C", p)
-    time.sleep(1.0)
+    wait_for(lambda: (out / "A.h5").exists() and flushed_frames(out / "C.h5"), 120, "A, C", p)
     t0 = time.monotonic()
     os.kill(p.pid, signal.SIGTERM)  # the parent only: it forwards the stop to its workers
     _, err = p.communicate(timeout=60)
