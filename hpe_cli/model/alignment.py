@@ -141,14 +141,13 @@ def align_finger(
     return FingerAlignment(a, case, aligned)
 
 
-def nearest_reach(shape: HandShape, f: int, steps: int) -> float:
-    """The least distance (m) from chain f's root to its tip over its joint ranges, searched on
-    a grid of `steps` angles per joint: a thumb cannot fold its tip onto its own CMC."""
+def _reachable_tips(shape: HandShape, f: int, steps: int) -> np.ndarray:
+    """Chain f's tip (N, 3) m in the right-hand frame over a grid of `steps` angles per joint
+    within its ranges."""
     lim = ANGLE_LIMITS[4 * f : 4 * f + 4]
     g = np.meshgrid(*[np.linspace(lo, hi, steps) for lo, hi in lim], indexing="ij")
     angles = np.zeros((g[0].size, 20))
     angles[:, 4 * f : 4 * f + 4] = np.stack([x.ravel() for x in g], axis=1)
-    # the mirror does not change distances: the right-hand frame is enough
     right = HandShape(
         shape.roots,
         shape.base_frames,
@@ -158,7 +157,28 @@ def nearest_reach(shape: HandShape, f: int, steps: int) -> float:
         shape.palm_thickness,
     )
     joints, _ = forward_kinematics(right, angles)
-    return float(np.linalg.norm(joints[:, CHAINS[f][3]] - shape.roots[f], axis=1).min())
+    return joints[:, CHAINS[f][3]]
+
+
+def nearest_reach(shape: HandShape, f: int, steps: int) -> float:
+    """The least distance (m) from chain f's root to its tip over its joint ranges, searched on
+    a grid of `steps` angles per joint: a thumb cannot fold its tip onto its own CMC."""
+    # the mirror does not change distances: the right-hand frame is enough
+    tips = _reachable_tips(shape, f, steps)
+    return float(np.linalg.norm(tips - shape.roots[f], axis=1).min())
+
+
+def tip_flexion_range(shape: HandShape, f: int, steps: int) -> np.ndarray:
+    """The range (2,) rad (min, max) of the flexion of the direction from chain f's root to
+    its tip (`first_angles`) over its joint ranges, on a grid of `steps` angles per joint:
+    how far round toward the palm a tip can lie as seen from its root. The thumb's root is
+    its CMC, a metacarpal behind its first visible joint, so its tip's direction takes in
+    the MCP's and IP's flexion as well: a thumb folded over the fingers lies 60-90° round
+    from where its metacarpal points at rest, where the CMC alone flexes 50°."""
+    tips = _reachable_tips(shape, f, steps)
+    rel = tips - shape.roots[f]
+    flex = first_angles_all(np.broadcast_to(shape.base_frames[f], (len(rel), 3, 3)), rel)[:, 0]
+    return np.array([flex.min(), flex.max()])
 
 
 def align_hand(
@@ -337,6 +357,7 @@ __all__ = [
     "hidden_curl",
     "hidden_thumb",
     "nearest_reach",
+    "tip_flexion_range",
     "target_on_path",
     "thumb_fold_angles",
     "thumb_fold_of",

@@ -15,6 +15,7 @@ from hpe_cli.model.alignment import (
     hidden_curl,
     hidden_thumb,
     nearest_reach,
+    tip_flexion_range,
 )
 from hpe_cli.model.global_pose import (
     detected_pose,
@@ -123,6 +124,11 @@ class ModelTracker:
         self.nearest = np.array(
             [nearest_reach(self.shape, f, self.params.reach_grid_steps) for f in range(5)]
         )
+        # the ranges (5, 2, 2) rad (flexion, abduction; min, max) a candidate's direction from
+        # each chain's root must fit: the first joint's, but for the thumb the flexion its tip
+        # reaches with the MCP and IP flexed as well (its first bone is the metacarpal)
+        self.first_ranges = ANGLE_LIMITS.reshape(5, 4, 2)[:, :2].copy()
+        self.first_ranges[0, 0] = tip_flexion_range(self.shape, 0, p.reach_grid_steps)
         self._reset()
 
     def _reset(self) -> None:
@@ -1021,8 +1027,9 @@ class ModelTracker:
 
     def _assign(self, res, rot: np.ndarray, pos: np.ndarray, gate: bool = True):
         """Fingertip candidates to fingers with the model: the direction from each chain's
-        root to a candidate must fit that chain's first-joint ranges (flexion, abduction) and
-        lie within its reach; optimal assignment, an empty slot rather than a poor match.
+        root to a candidate must fit that chain's first-joint ranges (flexion, abduction; for
+        the thumb, flexion as far round as its tip reaches: `first_ranges`) and lie within
+        its reach; optimal assignment, an empty slot rather than a poor match.
         Returns the per-finger paths (hand frame) and tips (camera)."""
         from scipy.optimize import linear_sum_assignment
 
@@ -1042,7 +1049,7 @@ class ModelTracker:
         side = np.zeros((len(paths), 5))
         wide = np.zeros((len(paths), 5))
         roots, bases = self.shape.roots, self.shape.base_frames
-        lim = ANGLE_LIMITS.reshape(5, 4, 2)[:, :2]  # first joints' (flexion, abduction) ranges
+        lim = self.first_ranges
         prev_abd = self.angles[1::4]
         for c, q in enumerate(paths):
             arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])

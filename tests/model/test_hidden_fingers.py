@@ -19,15 +19,18 @@ from hpe_cli.model.alignment import (
     thumb_fold_of,
 )
 from hpe_cli.model.hand_model import HandShape, clamp_angles, forward_kinematics
-from hpe_cli.model.model_tracker import RELAXED_DEG
+from hpe_cli.model.model_tracker import RELAXED_DEG, ModelTracker
 from hpe_cli.model.params import ModelParams
 from hpe_cli.model.profile import Profile, write_profile
+from hpe_cli.pipeline.frame_pipeline import FramePipeline
+from hpe_cli.pipeline.params import Params
 from hpe_cli.synth import synthesize
 from hpe_cli.synth.raycast import HAND_LABELS
 from hpe_cli.synth.script import GESTURES, PoseTrack
 from tests.synth_captures import random_hand
 
 P = ModelParams()
+P_CMC_FLEX_MAX_DEG = 50.0  # hand_model.ANGLE_LIMITS_DEG: the thumb's CMC flexion range ends here
 FOLDED = np.deg2rad(
     [P.thumb_fold_cmc_flex_deg, P.thumb_fold_mcp_flex_deg, P.thumb_fold_ip_flex_deg]
 )
@@ -112,6 +115,36 @@ def test_the_thumb_cannot_fold_its_tip_onto_its_cmc():
     assert nearest_reach(HandShape.default(side="left"), 0, 5) == pytest.approx(
         nearest_reach(shape, 0, 5)
     )
+
+
+@pytest.mark.parametrize("renderer", ["capsules", "mesh"])
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_a_thumb_lying_over_the_curled_fingers_takes_the_candidate_at_its_tip(side, renderer):
+    """A pointing hand's thumb lies over the curled fingers: its CMC, MCP and IP flexed
+    together put its tip more than the CMC's own 50° of flexion round from where its
+    metacarpal points, as seen from the CMC, and the candidate range of the thumb reaches
+    there. At the true pose (the true shape, ideal depth, the hand turned 20° in the image),
+    the candidate the pipeline finds at the thumb's tip goes to the thumb. (Held to the
+    CMC's range, it went to no finger on three of the four, and the thumb was fitted as a
+    hidden one.)"""
+    from hpe_cli.model.alignment import first_angles_all
+
+    shape = HandShape.default(side=side)
+    track = _still("point", rotate_deg=(0.0, 0.0, 20.0))
+    fr = next(
+        synthesize(track, shape, 0.6, 0, noise=None, tremor=False, wall=False, renderer=renderer)
+    )
+    res = FramePipeline(KINECT_V1, Params(), side).process(fr.depth_m)
+    truth = fr.truth["joints"].astype(float)
+    rot = Rotation.from_quat(fr.truth["global_rotation"][[1, 2, 3, 0]]).as_matrix()
+    pos = fr.truth["global_position"].astype(float)
+    tracker = ModelTracker(Profile(shape), P, KINECT_V1)
+    local = ((truth[4] - pos) @ rot) @ shape.mirror - shape.roots[0]
+    seen_deg = np.degrees(first_angles_all(shape.base_frames[:1], local[None])[0, 0])
+    assert seen_deg > P_CMC_FLEX_MAX_DEG + 5
+    assert np.degrees(tracker.first_ranges[0, 0, 1]) >= seen_deg
+    _, tips = tracker._assign(res, rot, pos)
+    assert np.linalg.norm(tips[0] - truth[4]) < 0.01, tips[0]
 
 
 def _synth(run_hpe, tmp_path, name: str, *args: str):
