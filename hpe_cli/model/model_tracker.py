@@ -418,7 +418,7 @@ class ModelTracker:
         fingers aligned to the candidates they fit and the others curled to fit the depth."""
         from hpe_cli.model.explained_depth import unexplained_m
 
-        paths, tips = self._assign(res, rot, pos)
+        paths, tips = self._assign(res, rot, pos, thumb_reach=False)
         angles, *_ = self._pose_chains(res, rot, pos, paths, tips, self.relaxed, gain=1.0)
         joints, _ = forward_kinematics(self.shape, angles, rot, pos)
         return unexplained_m(self.shape, joints, res.seg.points, self.params.unexplained_clip_m)
@@ -642,7 +642,7 @@ class ModelTracker:
         """`_fit_cost`'s disagreements (m) of the ways the model's fingers are posed at (rot,
         pos), and their joints (len(ways), 21, 3) m in the hand frame: way 0 aligns the
         fingers to the candidates they fit and curls the others, way 1 curls every finger."""
-        paths, tips = self._assign(res, rot, pos)
+        paths, tips = self._assign(res, rot, pos, thumb_reach=False)
         none = [None] * 5
         posed = [
             self._pose_chains(res, rot, pos, none if w else paths, tips, self.relaxed, gain=1.0)[0]
@@ -671,7 +671,7 @@ class ModelTracker:
         fits no finger may take one and then fail it): the more cautious count for deciding
         between two poses (gated, a fist's knuckles fit as four fingers of a palm on the
         forearm)."""
-        paths, _ = self._assign(res, rot, pos, gate=False)
+        paths, _ = self._assign(res, rot, pos, gate=False, thumb_reach=False)
         return sum(q is not None for q in paths)
 
     def update(self, res, t_s: float) -> ModelFrame:
@@ -1025,12 +1025,17 @@ class ModelTracker:
             paths.append(((q - pos) @ rot) @ m)
         return np.array(tips).reshape(-1, 3), paths
 
-    def _assign(self, res, rot: np.ndarray, pos: np.ndarray, gate: bool = True):
+    def _assign(
+        self, res, rot: np.ndarray, pos: np.ndarray, gate: bool = True, thumb_reach: bool = True
+    ):
         """Fingertip candidates to fingers with the model: the direction from each chain's
-        root to a candidate must fit that chain's first-joint ranges (flexion, abduction; for
-        the thumb, flexion as far round as its tip reaches: `first_ranges`) and lie within
-        its reach; optimal assignment, an empty slot rather than a poor match.
-        Returns the per-finger paths (hand frame) and tips (camera)."""
+        root to a candidate must fit that chain's first-joint ranges (flexion, abduction; with
+        `thumb_reach`, the thumb's flexion as far round as its tip reaches: `first_ranges`)
+        and lie within its reach; optimal assignment, an empty slot rather than a poor match.
+        What decides between two poses (the depth they explain, the fingers they fit) keeps
+        the thumb to its CMC's range: in the wider one a fist's knuckle beside the palm fits
+        a wrong pose's thumb and tips the choice. Returns the per-finger paths (hand frame)
+        and tips (camera)."""
         from scipy.optimize import linear_sum_assignment
 
         from hpe_cli.model.alignment import first_angles_all
@@ -1049,7 +1054,7 @@ class ModelTracker:
         side = np.zeros((len(paths), 5))
         wide = np.zeros((len(paths), 5))
         roots, bases = self.shape.roots, self.shape.base_frames
-        lim = self.first_ranges
+        lim = self.first_ranges if thumb_reach else ANGLE_LIMITS.reshape(5, 4, 2)[:, :2]
         prev_abd = self.angles[1::4]
         for c, q in enumerate(paths):
             arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
