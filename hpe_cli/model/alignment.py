@@ -160,25 +160,23 @@ def _reachable_tips(shape: HandShape, f: int, steps: int) -> np.ndarray:
     return joints[:, CHAINS[f][3]]
 
 
-def nearest_reach(shape: HandShape, f: int, steps: int) -> float:
-    """The least distance (m) from chain f's root to its tip over its joint ranges, searched on
-    a grid of `steps` angles per joint: a thumb cannot fold its tip onto its own CMC."""
-    # the mirror does not change distances: the right-hand frame is enough
-    tips = _reachable_tips(shape, f, steps)
-    return float(np.linalg.norm(tips - shape.roots[f], axis=1).min())
-
-
-def tip_flexion_range(shape: HandShape, f: int, steps: int) -> np.ndarray:
-    """The range (2,) rad (min, max) of the flexion of the direction from chain f's root to
-    its tip (`first_angles`) over its joint ranges, on a grid of `steps` angles per joint:
-    how far round toward the palm a tip can lie as seen from its root. The thumb's root is
-    its CMC, a metacarpal behind its first visible joint, so its tip's direction takes in
-    the MCP's and IP's flexion as well: a thumb folded over the fingers lies 60-90° round
-    from where its metacarpal points at rest, where the CMC alone flexes 50°."""
-    tips = _reachable_tips(shape, f, steps)
-    rel = tips - shape.roots[f]
+def chain_reach(shape: HandShape, f: int, steps: int) -> tuple[float, np.ndarray]:
+    """Where chain f's tip can lie as seen from its root, over its joint ranges on a grid of
+    `steps` angles per joint: the least distance (m) from the root (a thumb cannot fold its
+    tip onto its own CMC) and the range (2,) rad (min, max) of the flexion of the direction
+    to it (`first_angles`). The thumb's root is its CMC, a metacarpal behind its first
+    visible joint, so its tip's direction takes in the MCP's and IP's flexion as well: a
+    thumb folded over the fingers lies 60-90° round from where its metacarpal points at
+    rest, where the CMC alone flexes 50°."""
+    # the mirror changes neither distances nor flexion: the right-hand frame is enough
+    rel = _reachable_tips(shape, f, steps) - shape.roots[f]
     flex = first_angles_all(np.broadcast_to(shape.base_frames[f], (len(rel), 3, 3)), rel)[:, 0]
-    return np.array([flex.min(), flex.max()])
+    return float(np.linalg.norm(rel, axis=1).min()), np.array([flex.min(), flex.max()])
+
+
+def nearest_reach(shape: HandShape, f: int, steps: int) -> float:
+    """The least distance (m) from chain f's root to its tip (`chain_reach`)."""
+    return chain_reach(shape, f, steps)[0]
 
 
 def align_hand(
@@ -356,8 +354,8 @@ __all__ = [
     "depth_cost",
     "hidden_curl",
     "hidden_thumb",
+    "chain_reach",
     "nearest_reach",
-    "tip_flexion_range",
     "target_on_path",
     "thumb_fold_angles",
     "thumb_fold_of",

@@ -11,11 +11,10 @@ import numpy as np
 from hpe_cli.model.alignment import (
     COUPLING,
     align_hand,
+    chain_reach,
     curl_angles,
     hidden_curl,
     hidden_thumb,
-    nearest_reach,
-    tip_flexion_range,
 )
 from hpe_cli.model.global_pose import (
     detected_pose,
@@ -45,6 +44,10 @@ if TYPE_CHECKING:
 RELAXED_DEG = np.array(
     [30, 10, 35, 25, 65, 0, 85, 57, 65, 0, 85, 57, 65, 0, 85, 57, 65, 0, 85, 57], dtype=float
 )
+
+
+# each chain's first joint's (flexion, abduction) ranges (5, 2, 2) rad (min, max)
+_FIRST_JOINT_RANGES = ANGLE_LIMITS.reshape(5, 4, 2)[:, :2]
 
 
 def _extended(
@@ -121,14 +124,13 @@ class ModelTracker:
             curled[:, 4 * f : 4 * f + 4] = curl_angles(f, curls, 0.0)
         self.curled_joints, _ = forward_kinematics(self.shape, curled)
         self._fit_now = False  # start_by_fit: a fresh start may fit the depth
-        self.nearest = np.array(
-            [nearest_reach(self.shape, f, self.params.reach_grid_steps) for f in range(5)]
-        )
+        reach = [chain_reach(self.shape, f, p.reach_grid_steps) for f in range(5)]
+        self.nearest = np.array([r[0] for r in reach])
         # the ranges (5, 2, 2) rad (flexion, abduction; min, max) a candidate's direction from
         # each chain's root must fit: the first joint's, but for the thumb the flexion its tip
         # reaches with the MCP and IP flexed as well (its first bone is the metacarpal)
-        self.first_ranges = ANGLE_LIMITS.reshape(5, 4, 2)[:, :2].copy()
-        self.first_ranges[0, 0] = tip_flexion_range(self.shape, 0, p.reach_grid_steps)
+        self.first_ranges = _FIRST_JOINT_RANGES.copy()
+        self.first_ranges[0, 0] = reach[0][1]
         self._reset()
 
     def _reset(self) -> None:
@@ -1054,7 +1056,7 @@ class ModelTracker:
         side = np.zeros((len(paths), 5))
         wide = np.zeros((len(paths), 5))
         roots, bases = self.shape.roots, self.shape.base_frames
-        lim = self.first_ranges if thumb_reach else ANGLE_LIMITS.reshape(5, 4, 2)[:, :2]
+        lim = self.first_ranges if thumb_reach else _FIRST_JOINT_RANGES
         prev_abd = self.angles[1::4]
         for c, q in enumerate(paths):
             arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])

@@ -13,12 +13,18 @@ from hpe_cli.core.camera import KINECT_V1
 from hpe_cli.io.pose_sequence import FRAME_STATUS
 from hpe_cli.model.alignment import (
     CASES,
+    first_angles_all,
     hidden_thumb,
     nearest_reach,
     thumb_fold_angles,
     thumb_fold_of,
 )
-from hpe_cli.model.hand_model import HandShape, clamp_angles, forward_kinematics
+from hpe_cli.model.hand_model import (
+    ANGLE_LIMITS_DEG,
+    HandShape,
+    clamp_angles,
+    forward_kinematics,
+)
 from hpe_cli.model.model_tracker import RELAXED_DEG, ModelTracker
 from hpe_cli.model.params import ModelParams
 from hpe_cli.model.profile import Profile, write_profile
@@ -30,7 +36,6 @@ from hpe_cli.synth.script import GESTURES, PoseTrack
 from tests.synth_captures import random_hand
 
 P = ModelParams()
-P_CMC_FLEX_MAX_DEG = 50.0  # hand_model.ANGLE_LIMITS_DEG: the thumb's CMC flexion range ends here
 FOLDED = np.deg2rad(
     [P.thumb_fold_cmc_flex_deg, P.thumb_fold_mcp_flex_deg, P.thumb_fold_ip_flex_deg]
 )
@@ -127,8 +132,6 @@ def test_a_thumb_lying_over_the_curled_fingers_takes_the_candidate_at_its_tip(si
     the candidate the pipeline finds at the thumb's tip goes to the thumb. (Held to the
     CMC's range, it went to no finger on three of the four, and the thumb was fitted as a
     hidden one.)"""
-    from hpe_cli.model.alignment import first_angles_all
-
     shape = HandShape.default(side=side)
     track = _still("point", rotate_deg=(0.0, 0.0, 20.0))
     fr = next(
@@ -141,7 +144,7 @@ def test_a_thumb_lying_over_the_curled_fingers_takes_the_candidate_at_its_tip(si
     tracker = ModelTracker(Profile(shape), P, KINECT_V1)
     local = ((truth[4] - pos) @ rot) @ shape.mirror - shape.roots[0]
     seen_deg = np.degrees(first_angles_all(shape.base_frames[:1], local[None])[0, 0])
-    assert seen_deg > P_CMC_FLEX_MAX_DEG + 5
+    assert seen_deg > ANGLE_LIMITS_DEG[0, 1] + 5  # the CMC's flexion ends at 50°
     assert np.degrees(tracker.first_ranges[0, 0, 1]) >= seen_deg
     _, tips = tracker._assign(res, rot, pos)
     assert np.linalg.norm(tips[0] - truth[4]) < 0.01, tips[0]
