@@ -404,26 +404,30 @@ class ModelTracker:
         """The detected pose (rot, pos) or the same hand turned 180° about its axis (the other
         face toward the camera), whichever explains the frame's hand surface better by more
         than `side_margin_m` (model.explained_depth): the thumb that sets the side may be
-        another finger (a little finger when the thumb is folded)."""
+        another finger (a little finger when the thumb is folded). The other face must also
+        fit as many of the fingertip candidates: curled, the fingers it leaves without one
+        can lie over the depth about as well as the fingers that reach them."""
         alt = rot @ np.diag([-1.0, 1.0, -1.0])
         alt_pos = self._shifted(
             res, alt, wrist_for_palm_center(self.shape, alt, res.pre.palm_center)
         )
-        cost = self._unexplained(res, rot, pos)
-        cost_alt = self._unexplained(res, alt, alt_pos)
-        if cost_alt < cost - self.params.side_margin_m:
+        cost, n_fit = self._unexplained(res, rot, pos)
+        cost_alt, n_fit_alt = self._unexplained(res, alt, alt_pos)
+        if cost_alt < cost - self.params.side_margin_m and n_fit_alt >= n_fit:
             return alt, alt_pos
         return rot, pos
 
-    def _unexplained(self, res, rot: np.ndarray, pos: np.ndarray) -> float:
+    def _unexplained(self, res, rot: np.ndarray, pos: np.ndarray) -> tuple[float, int]:
         """Mean distance (m) of the frame's hand points to the model posed at (rot, pos), its
-        fingers aligned to the candidates they fit and the others curled to fit the depth."""
+        fingers aligned to the candidates they fit and the others curled to fit the depth,
+        and how many fingers fit a candidate."""
         from hpe_cli.model.explained_depth import unexplained_m
 
         paths, tips = self._assign(res, rot, pos, thumb_reach=False)
         angles, *_ = self._pose_chains(res, rot, pos, paths, tips, self.relaxed, gain=1.0)
         joints, _ = forward_kinematics(self.shape, angles, rot, pos)
-        return unexplained_m(self.shape, joints, res.seg.points, self.params.unexplained_clip_m)
+        far = unexplained_m(self.shape, joints, res.seg.points, self.params.unexplained_clip_m)
+        return far, sum(q is not None for q in paths)
 
     def start_by_fit(self, res, t_s: float) -> ModelFrame | None:
         """Start the model on this frame (res at t_s s) even if it shows fewer stretched

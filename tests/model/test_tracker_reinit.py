@@ -86,6 +86,24 @@ def test_a_detection_that_more_fingers_fit_overrides_a_pose_the_depth_cannot_tel
     assert err[1:3].max() < 0.03, np.round(err * 1000)
 
 
+def test_a_hand_is_not_turned_over_onto_fewer_of_its_fingertips(tmp_path):
+    """A relaxed mesh hand (random anatomy, right, 0.5 m) whose five fingers all fit the
+    detected pose: turned over, the model fitted three of them, and its thumb and little
+    finger, curled, lay over the depth a little better (6.6 against 7.7 mm), so the first
+    frames were tracked turned over (179°, 69 mm off). The other face is taken only where
+    it fits as many fingertips: every frame's joints lie within 20 mm on average."""
+    cap = tmp_path / "cap"
+    random_hand(cap, "relaxed", 7100, "right", 0.5, "mesh")
+    out = tmp_path / "poses.h5"
+    run_track(CaptureRequest(cap), out, quiet=True)  # calibrated on all its frames
+    est = read_pose_sequence(out).joints
+    gt = read_pose_sequence(cap / GROUND_TRUTH).joints
+    err = np.linalg.norm(est - gt, axis=2).mean(axis=1)
+    tracked = np.isfinite(err)
+    assert tracked.sum() >= 5, np.round(err * 1000)
+    assert err[tracked].max() < 0.02, np.round(err * 1000)
+
+
 def test_a_fist_after_a_failed_icp_is_held_rather_than_restarted_on_the_forearm(tmp_path):
     """`hidden`'s fist (a right mesh hand at 0.77 m, random anatomy 9402, one of the seeds
     `bench/accuracy.py --first-seed 9400` reports): the palm ICP fails as the hand closes,
