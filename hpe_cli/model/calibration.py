@@ -171,38 +171,6 @@ def _path_entry(path: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarr
     return path[i - 1] + t * (path[i] - path[i - 1])
 
 
-def thumb_axis(
-    points: np.ndarray, tip: np.ndarray, toward: np.ndarray, length_m: float, iterations: int = 3
-) -> np.ndarray:
-    """The direction (3,) unit from a stretched thumb's tip (3,) m toward its MCP: across the
-    view, the principal axis of the thumb's own surface points `points` (N, 3) m that lie
-    within `length_m` of the tip along it; in depth, the slope of `toward` (3,) unit, the line
-    of its centred path. Starts from `toward`, refined `iterations` times.
-
-    Across the view the centred path is no axis: toward the MCP it runs inside the web and the
-    thenar flesh that widen the thumb's silhouette on the palm's side, and its line from the
-    tip ends rotated 5–8° toward the fingers (the MCP 4–5 mm too far toward the little finger
-    and along the hand). The thumb's points over its whole length, cut square to its axis, are
-    pulled by that flesh far less. In depth they are not: where the thumb's base merges into
-    the thenar their surface is the thenar's, while the path was moved onto the bone."""
-    ray = tip / np.linalg.norm(tip)
-    u = toward / np.linalg.norm(toward)
-    slope = float(u @ ray)
-    for _ in range(iterations):
-        t = (points - tip) @ u
-        sel = points[(t >= 0.0) & (t <= length_m)]
-        if len(sel) < 6:
-            break
-        flat = sel - np.outer(sel @ ray, ray)  # across the view
-        v = np.linalg.svd(flat - flat.mean(axis=0), full_matrices=False)[2][0]
-        v -= (v @ ray) * ray
-        v /= np.linalg.norm(v)
-        if v @ u < 0.0:
-            v = -v
-        u = slope * ray + np.sqrt(max(1.0 - slope**2, 0.0)) * v
-    return u
-
-
 def path_bend_deg(
     path: np.ndarray | None, min_points: int = ModelParams.min_bend_path_points
 ) -> float:
@@ -472,9 +440,6 @@ def calibrate_frame(
     # the palm circle touches the palm's radial and ulnar borders: its diameter is the
     # hand's breadth at the metacarpals
     fl = fuse_finger_lengths(fl, params, 2.0 * pre.palm_radius_m)
-    j = res.identity.slot[0]
-    labels = res.tips.labels if res.tips.labels is not None else res.seg.cluster
-    dirs[0] = thumb_axis(res.seg.points[labels == res.tips.cluster[j]], tips[0], dirs[0], fl[0])
     mcps = tips + dirs * fl[:, None]
     if not np.isfinite(fl).all():
         return refused(0.5, "no depth at the thumb web")
@@ -739,5 +704,4 @@ __all__ = [
     "combine",
     "find_defects",
     "shape_from_calibrations",
-    "thumb_axis",
 ]

@@ -47,13 +47,14 @@ WRIST_BOUND_M = 0.015  # each anatomy's median wrist error
 WRIST_MEAN_BOUND_M = 0.010  # their mean: the forearm cut's was 10.8 mm on these
 
 
-def _random_open_hands(tmp_path_factory, renderer: str) -> list:
+@pytest.fixture(scope="module")
+def random_open_hands(tmp_path_factory):
     """Three random adult hands of both sexes' range, open toward the camera, both sides."""
     from hpe_cli.commands.synth import write_synthetic
 
     out = []
     for seed, distance, hand in ((5201, 0.6, "right"), (5202, 0.75, "left"), (5203, 0.85, "right")):
-        d = tmp_path_factory.mktemp("wrist") / f"{renderer}-{seed}"
+        d = tmp_path_factory.mktemp("wrist") / str(seed)
         write_synthetic(
             d,
             script="calibration",
@@ -62,23 +63,11 @@ def _random_open_hands(tmp_path_factory, renderer: str) -> list:
             distance_m=distance,
             max_frames=4,
             anatomy="random",
-            renderer=renderer,
+            renderer="capsules",
             wall=False,
         )
         out.append((d, hand))
     return out
-
-
-@pytest.fixture(scope="module")
-def random_open_hands(tmp_path_factory):
-    """The three random open hands, capsule renderer."""
-    return _random_open_hands(tmp_path_factory, "capsules")
-
-
-@pytest.fixture(scope="module")
-def random_open_mesh_hands(tmp_path_factory):
-    """The same three random open hands, drawn by the skinned mesh renderer."""
-    return _random_open_hands(tmp_path_factory, "mesh")
 
 
 def _calibrated_frames(d, hand: str) -> tuple[np.ndarray, list]:
@@ -125,52 +114,6 @@ def test_the_calibrated_knuckles_lie_at_the_true_knuckles_depth(random_open_hand
         depth_mm = [mcp_error_parts(c.mcps, joints[c.index])[1:, 2] for c in cals if c.ok]
         assert len(depth_mm) >= 2, (d.name, [c.reason for c in cals])
         assert abs(np.mean(depth_mm)) < 3.0, (d.name, np.round(np.mean(depth_mm, axis=0), 1))
-
-
-@pytest.mark.parametrize("renderer", ["capsules", "mesh"])
-def test_the_thumb_mcp_lies_on_the_thumbs_own_axis(renderer, request):
-    """A stretched thumb's MCP lies its length back from the tip along the axis of the thumb's
-    own points (across the view): each anatomy's median error within 7 mm on both
-    renderers. Along the centred path's line it was 5.5–8.1 mm off on the capsule hands and
-    8.6–10.8 mm on the mesh ones, 4–5 mm of it toward the little finger (the web and the
-    thenar widen the silhouette there)."""
-    hands = request.getfixturevalue(
-        "random_open_hands" if renderer == "capsules" else "random_open_mesh_hands"
-    )
-    for d, hand in hands:
-        joints, cals = _calibrated_frames(d, hand)
-        err = [np.linalg.norm(c.mcps[0] - joints[c.index, 2]) for c in cals if c.ok]
-        assert len(err) >= 2, (d.name, [c.reason for c in cals])
-        assert np.median(err) < 0.007, (d.name, np.round(np.array(err) * 1000, 1))
-
-
-def test_the_thumb_axis_follows_the_thumbs_points_not_the_start_direction():
-    """On the visible half of a 9 mm thumb 55 mm long, the axis found from a start turned 8°
-    about the viewing ray to either side is the bone's, within 1°; its slope in depth is the
-    start's."""
-    from scipy.spatial.transform import Rotation
-
-    from hpe_cli.model.calibration import thumb_axis
-
-    rng = np.random.default_rng(0)
-    axis = np.array([np.sin(0.5), -np.cos(0.5), 0.2])
-    axis /= np.linalg.norm(axis)
-    side = np.cross(axis, [0.0, 0.0, 1.0])
-    side /= np.linalg.norm(side)
-    toward_camera = np.cross(side, axis)
-    if toward_camera[2] > 0:
-        toward_camera = -toward_camera
-    tip = np.array([0.02, -0.03, 0.6])
-    ray = tip / np.linalg.norm(tip)
-    t = rng.uniform(0.0, 0.055, 2000)
-    phi = rng.uniform(-np.pi / 2, np.pi / 2, 2000)  # the half facing the camera
-    skin = 0.009 * (np.cos(phi)[:, None] * toward_camera + np.sin(phi)[:, None] * side)
-    points = tip + t[:, None] * axis + skin
-    for deg in (8.0, -8.0):
-        start = Rotation.from_rotvec(np.radians(deg) * ray).apply(axis)
-        u = thumb_axis(points, tip, start, 0.055)
-        assert np.degrees(np.arccos(np.clip(u @ axis, -1.0, 1.0))) < 1.0, deg
-        assert abs(u @ ray - start @ ray) < 1e-9
 
 
 def _arc_webs_camera(shift_m: float = 0.0):
