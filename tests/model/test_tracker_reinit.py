@@ -87,21 +87,52 @@ def test_a_detection_that_more_fingers_fit_overrides_a_pose_the_depth_cannot_tel
 
 
 def test_a_hand_is_not_turned_over_onto_fewer_of_its_fingertips(tmp_path):
-    """A relaxed mesh hand (random anatomy, right, 0.5 m) whose five fingers all fit the
-    detected pose: turned over, the model fitted three of them, and its thumb and little
-    finger, curled, lay over the depth a little better (6.6 against 7.7 mm), so the first
-    frames were tracked turned over (179°, 69 mm off). The other face is taken only where
-    it fits as many fingertips: every frame's joints lie within 20 mm on average."""
-    cap = tmp_path / "cap"
-    random_hand(cap, "relaxed", 7100, "right", 0.5, "mesh")
-    out = tmp_path / "poses.h5"
-    run_track(CaptureRequest(cap), out, quiet=True)  # calibrated on all its frames
-    est = read_pose_sequence(out).joints
-    gt = read_pose_sequence(cap / GROUND_TRUTH).joints
-    err = np.linalg.norm(est - gt, axis=2).mean(axis=1)
-    tracked = np.isfinite(err)
-    assert tracked.sum() >= 5, np.round(err * 1000)
-    assert err[tracked].max() < 0.02, np.round(err * 1000)
+    """A relaxed mesh hand (random anatomy, right, 0.5 m) whose five fingers all fit its
+    detected pose, with its thumb calibrated 20° closer to the fingers and its CMC 25 mm off
+    (15 mm out, 20 mm toward the wrist; with a calibration that took the thumb's axis from its
+    own points, 12° and 20 mm off, the first frames were tracked turned over, 179° and 69 mm
+    off, 2026-12-24): turned over, the model fits three of the fingertips, yet its curled
+    thumb and little finger lie over the depth better by more than `side_margin_m` (6.8
+    against 8.0 mm). The other face is taken only where it fits as many fingertips: the
+    start keeps the detected one."""
+    from dataclasses import replace
+
+    from hpe_cli.capture import open_capture
+    from hpe_cli.commands.calibrate import calibrate_capture
+    from hpe_cli.model.global_pose import wrist_for_palm_center
+    from hpe_cli.model.model_tracker import ModelTracker
+    from hpe_cli.model.params import ModelParams
+    from hpe_cli.model.rotations import matrices_about
+    from hpe_cli.pipeline.frame_pipeline import FramePipeline
+    from hpe_cli.pipeline.params import Params
+
+    cap_dir = tmp_path / "cap"
+    random_hand(cap_dir, "relaxed", 7100, "right", 0.5, "mesh")
+    with open_capture(cap_dir) as cap:
+        profile = calibrate_capture(cap, Params(), ModelParams(), "right").profile
+        shape = profile.shape
+        roots, frames = shape.roots.copy(), shape.base_frames.copy()
+        frames[0] = matrices_about(np.array([0.0, 0.0, 1.0]), np.deg2rad([-20.0]))[0] @ frames[0]
+        roots[0] += [-0.015, -0.02, 0.0]
+        tracker = ModelTracker(
+            replace(profile, shape=replace(shape, roots=roots, base_frames=frames)),
+            ModelParams(),
+            cap.camera,
+        )
+        pipeline = FramePipeline(cap.camera, Params(), "right")
+        res = [pipeline.process_frame(fr, None) for fr in cap][2]
+    rot, pos = tracker._detected(res, None)
+    alt = rot @ np.diag([-1.0, 1.0, -1.0])
+    alt_pos = tracker._shifted(
+        res, alt, wrist_for_palm_center(tracker.shape, alt, res.pre.palm_center)
+    )
+    far, n_fit = tracker._unexplained(res, rot, pos)
+    far_alt, n_fit_alt = tracker._unexplained(res, alt, alt_pos)
+    # the depth alone would turn it over; the fingertips it fits keep it
+    assert far_alt < far - ModelParams().side_margin_m, (far, far_alt)
+    assert n_fit_alt < n_fit, (n_fit, n_fit_alt)
+    side, _ = tracker._better_side(res, rot, pos)
+    assert np.allclose(side, rot)
 
 
 def test_a_fist_after_a_failed_icp_is_held_rather_than_restarted_on_the_forearm(tmp_path):
