@@ -28,8 +28,6 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(os.environ.get("HPE_SHARED", ROOT.parent / "shared")) / "data"
-FINGERS = ("thumb", "index", "middle", "ring", "little")
-TIP_JOINTS = [4, 8, 12, 16, 20]
 
 
 def captures() -> list[Path]:
@@ -45,6 +43,7 @@ def one(path: Path, work: Path) -> dict:
 
     from hpe_cli.capture.open import CaptureRequest
     from hpe_cli.commands.track import run_track
+    from hpe_cli.model.hand_model import FINGERS, TIP_JOINTS
 
     out = work / f"{path.name}.h5"
     run_track(CaptureRequest(path), out, quiet=True)

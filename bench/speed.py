@@ -39,9 +39,9 @@ from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from real import captures as real_captures  # noqa: E402  (bench/ is the script's folder)
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = Path(os.environ.get("HPE_SHARED", ROOT.parent / "shared")) / "data"
 DISTANCES = (0.45, 0.6, 0.8, 1.0)
 SCALES = (0.8, 1.0, 1.2)
 GESTURES = ("open", "relaxed", "fist", "point")
@@ -238,13 +238,9 @@ def matrix(work: Path, frames: int, jobs: int, quick: bool) -> list[dict]:
 
 def real(work: Path) -> list[dict]:
     """The real frames: SR305 folders and the Kinect v1 recording."""
-    caps = sorted(p for p in (DATA / "sr305-hands").glob("*") if p.is_dir())
-    caps.append(DATA / "kinect1-desk")
     rows = []
     print(f"\n{'real capture':<40}{'frames':>7}{'pipe med':>9}{'p90':>7}{'decode':>8}")
-    for path in caps:
-        if not path.exists():
-            continue
+    for path in real_captures():
         m = measure(path, model=False)
         dec = stats(decode_times(path))
         med, p90 = stats(m["pipeline"])
