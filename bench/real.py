@@ -1,9 +1,11 @@
 """What `hpe track` makes of the real captures in ../shared/data, which have no labels.
 
-    python bench/real.py [--json OUT]
+    python bench/real.py [--profile capture|average|both] [--json OUT]
 
 Tracks every SR305 folder of `sr305-hands` and the Kinect v1 recording `kinect1-desk` as
-`hpe track CAPTURE` does (calibrated on the capture, else the average hand) and prints per
+`hpe track CAPTURE` does (calibrated on the capture, else the average hand), and with
+`--profile average` as `hpe track CAPTURE --profile average` does (the average adult hand
+scaled to the capture: what a capture without a calibration frame gets), and prints per
 capture: the frames, those with a hand and with joints, the profile's source, the fingertips
 seen per frame, and how far the model's fingertip joints lie from the fingertips the pipeline
 saw in the same frame (median and worst per finger, mm: the model is aligned to each seen
@@ -37,16 +39,17 @@ def captures() -> list[Path]:
     return [p for p in caps if p.exists()]
 
 
-def one(path: Path, work: Path) -> dict:
-    """Track `path` into `work` and summarise the output."""
+def one(path: Path, work: Path, average: bool = False) -> dict:
+    """Track `path` into `work` (with `average`: from the average hand) and summarise the
+    output."""
     import h5py
 
     from hpe_cli.capture.open import CaptureRequest
     from hpe_cli.commands.track import run_track
     from hpe_cli.model.hand_model import FINGERS, TIP_JOINTS
 
-    out = work / f"{path.name}.h5"
-    run_track(CaptureRequest(path), out, quiet=True)
+    out = work / f"{path.name}-{'average' if average else 'capture'}.h5"
+    run_track(CaptureRequest(path), out, quiet=True, average=average)
     with h5py.File(out, "r") as f:
         status = f["frame_status"][:]
         joints = f["joints"][:].astype(np.float64)
@@ -74,8 +77,15 @@ def one(path: Path, work: Path) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
+    ap.add_argument(
+        "--profile",
+        choices=("capture", "average", "both"),
+        default="capture",
+        help="calibrated on the capture as `hpe track` does, the average hand, or both",
+    )
     ap.add_argument("--json", type=Path, default=None, help="also write the rows here")
     a = ap.parse_args()
+    modes = {"capture": (False,), "average": (True,), "both": (False, True)}[a.profile]
     caps = captures()
     if not caps:
         raise SystemExit(f"no real captures under {DATA}")
@@ -85,8 +95,8 @@ def main() -> None:
             f"{'capture':<34}{'frames':>7}{'hand':>6}{'joints':>7}{'tips/f':>7}{'rmse':>6}  "
             "model tip − seen tip mm, median/worst (T I M R L)   profile"
         )
-        for path in caps:
-            r = one(path, Path(tmp))
+        for path, average in ((p, m) for m in modes for p in caps):
+            r = one(path, Path(tmp), average)
             rows.append(r)
             cells = " ".join(
                 "  –/–  " if v is None else f"{v[0]:3.0f}/{v[1]:<3.0f}"
