@@ -36,6 +36,13 @@ from hpe_cli.model.hand_model import HandShape, _frame, _rot_x, _rot_z, phalanx_
 # The average hand of HandShape.default(): wrist → middle fingertip and knuckle breadth (mm).
 AVERAGE_HAND_LENGTH_MM = 177.4
 AVERAGE_HAND_BREADTH_MM = 76.0
+# Where the frame's palm circle (the palm's largest inscribed circle, pipeline/preprocess.py) has
+# its centre in the average hand's frame, mm: the thenar widens the palm on the thumb's side,
+# and the circle's centre lies 0.11 × the index–little MCP span (50 mm) toward the thumb from
+# the four MCPs' mean (x −0.25), about halfway from the wrist to the middle MCP. Measured with
+# bench/palm_circle.py (docs/hand-model.md): −0.10 to −0.15 span per script on both synthetic
+# renderers (median −0.112), −0.152 on a real SR305 hand's calibrated open palm.
+PALM_CIRCLE_CENTRE_MM = (-6.0, 45.0, 0.0)
 # Bodyspace (Pheasant & Haslegrave 2006), British adults 19–65: (5th, 50th, 95th) percentile, mm
 HAND_LENGTH_MM = {"male": (173.0, 189.0, 205.0), "female": (159.0, 174.0, 189.0)}
 HAND_BREADTH_MM = {"male": (78.0, 87.0, 95.0), "female": (69.0, 76.0, 83.0)}

@@ -620,12 +620,13 @@ def combine(
 
 
 def _average_tip_reach() -> np.ndarray:
-    """Palm centre → fingertip distances (5,) m of the average hand, fingers stretched."""
+    """Palm circle's centre → fingertip distances (5,) m of the average hand, fingers
+    stretched."""
+    from hpe_cli.model.anatomy import PALM_CIRCLE_CENTRE_MM
     from hpe_cli.model.hand_model import TIP_JOINTS, forward_kinematics
 
-    shape = HandShape.default()
-    joints, _ = forward_kinematics(shape, np.zeros(20))
-    return np.linalg.norm(joints[TIP_JOINTS] - shape.palm_center, axis=1)
+    joints, _ = forward_kinematics(HandShape.default(), np.zeros(20))
+    return np.linalg.norm(joints[TIP_JOINTS] - 0.001 * np.array(PALM_CIRCLE_CENTRE_MM), axis=1)
 
 
 def average_profile(
@@ -646,8 +647,10 @@ def average_profile(
     `stretched_length_percentile` of those frames. The hand's scale, for the fingers never
     seen stretched, is the median of those fingers' scales and of the palm's inscribed
     radius against the average hand's breadth (one vote among them: a fist shows no
-    finger, a pointing hand one); all kept within `min_average_scale` … `max_average_scale`."""
-    from hpe_cli.model.anatomy import AVERAGE_HAND_BREADTH_MM
+    finger, a pointing hand one); all kept within `min_average_scale` … `max_average_scale`.
+    The frame's palm circle has its centre where it lies on a hand, toward the thumb
+    (`anatomy.PALM_CIRCLE_CENTRE_MM`, docs/hand-model.md)."""
+    from hpe_cli.model.anatomy import AVERAGE_HAND_BREADTH_MM, PALM_CIRCLE_CENTRE_MM
 
     reach = _average_tip_reach()
     seen = [c for c in cals if c.palm_center is not None and np.isfinite(c.palm_radius_m)]
@@ -677,6 +680,7 @@ def average_profile(
     hand_scale = float(np.clip(hand_scale, lo, hi))
     scale = np.clip(np.where(np.isfinite(per_finger), per_finger, hand_scale), lo, hi)
     shape = HandShape.default(scale=hand_scale, side=hand)
+    shape.palm_center[:] = 0.001 * hand_scale * np.array(PALM_CIRCLE_CENTRE_MM)
     fl = fuse_finger_lengths(HandShape.default().finger_lengths * scale, params)
     shape.bones[:] = phalanx_lengths(fl)
     quality = {

@@ -261,6 +261,27 @@ def test_real_sr305_open_palms_with_the_model(tmp_path, run_hpe, sr305_open):
         assert np.ptp(bones, axis=0).max() < 1e-5
 
 
+def test_real_sr305_open_palms_from_the_average_hand_keep_the_model_on_the_seen_fingers(
+    tmp_path, run_hpe, sr305_open
+):
+    """A real hand with no calibration (`--profile average`): the average hand hangs on the
+    frame's palm circle, whose centre lies toward the thumb (anatomy.PALM_CIRCLE_CENTRE_MM),
+    so the model's middle, ring and little fingertips lie within 30 mm of the fingertips
+    seen in every frame; with the circle centred between the bones they lay 76-90 mm from
+    them in some frames (2026-12-24). No labels: consistency, not error."""
+    from hpe_cli.model.hand_model import TIP_JOINTS
+
+    out = tmp_path / "sr305.h5"
+    r = run_hpe("track", str(sr305_open), "-o", str(out), "--profile", "average", "-q")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out) as f:
+        assert "average" in f.attrs["profile_source"]
+        gap = np.linalg.norm(f["joints"][:][:, TIP_JOINTS] - f["fingertips"][:], axis=2)
+    seen = np.isfinite(gap)
+    assert seen[:, 2:].sum() >= 20, seen.sum(axis=0)
+    assert np.nanmax(gap[:, 2:]) < 0.030, np.nanmax(gap, axis=0)
+
+
 def test_left_hand_tracked_with_its_own_profile_and_refused_with_the_other(
     open_hands, tmp_path, run_hpe
 ):

@@ -69,3 +69,47 @@ def test_only_tips_that_reach_as_far_as_an_adults_stretched_finger_scale_the_han
     assert prof.quality["scale"] == pytest.approx(1.0, abs=0.02)
     assert prof.quality["stretched_frames_per_finger"]["thumb"] == 0
     np.testing.assert_allclose(prof.shape.finger_lengths, shape.finger_lengths, rtol=0.03)
+
+
+@pytest.mark.parametrize(
+    ("script", "seed", "renderer", "hand", "distance_m"),
+    [
+        ("relaxed", 4715, "capsules", "left", 0.6),
+        ("point-only", 4716, "mesh", "right", 0.8),
+        ("fist-only", 4717, "mesh", "left", 0.7),
+    ],
+)
+def test_the_average_hand_puts_its_knuckles_where_the_palm_circle_lies_on_a_hand(
+    tmp_path, script, seed, renderer, hand, distance_m
+):
+    """The average hand hangs on the frame's palm circle: placed with the true orientation at
+    each frame's palm centre, its four MCPs' mean lies within 3 mm of the true one across the
+    palm (the circle sits toward the thumb, where the thenar widens the palm; with the circle
+    centred between the bones, 2026-12-24, the MCPs lay 5.6-6.7 mm toward the thumb on these
+    three captures)."""
+    from scipy.spatial.transform import Rotation
+
+    from hpe_cli.model.hand_model import forward_kinematics, wrist_for_palm_center
+    from hpe_cli.pipeline.frame_pipeline import FramePipeline
+
+    cap_dir = tmp_path / "cap"
+    random_hand(cap_dir, script, seed, hand, distance_m, renderer)
+    gt = read_pose_sequence(cap_dir / GROUND_TRUTH, ("joints", "global_rotation"))
+    rot = Rotation.from_quat(gt.get("global_rotation")[:, [1, 2, 3, 0]]).as_matrix()
+    with open_capture(cap_dir) as cap:
+        cal = calibrate_capture(cap, Params(), ModelParams(), hand, quiet=True, average="always")
+        shape = cal.profile.shape
+        pipeline = FramePipeline(cap.camera, Params(), hand)
+        mirror = np.diag([1.0 if hand == "right" else -1.0, 1.0, 1.0])
+        off = []
+        for frame in cap:
+            res = pipeline.process_frame(frame)
+            i = frame.index
+            if res.pre is None:
+                continue
+            wrist = wrist_for_palm_center(shape, rot[i], res.pre.palm_center)
+            joints, _ = forward_kinematics(shape, np.zeros(20), rot[i], wrist)
+            d = joints[[5, 9, 13, 17]].mean(axis=0) - gt.joints[i, [5, 9, 13, 17]].mean(axis=0)
+            off.append((d @ rot[i]) @ mirror)
+    across = float(np.median(np.array(off)[:, 0])) * 1000
+    assert abs(across) <= 3.0, across
