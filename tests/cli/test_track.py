@@ -267,7 +267,7 @@ def test_real_sr305_open_palms_from_the_average_hand_keep_the_model_on_the_seen_
     """A real hand with no calibration (`--profile average`): the average hand hangs on the
     frame's palm circle, whose centre lies toward the thumb (anatomy.PALM_CIRCLE_CENTRE_MM),
     so the model's middle, ring and little fingertips lie within 30 mm of the fingertips
-    seen in every frame; with the circle centred between the bones they lay 76-90 mm from
+    seen in every frame; with the circle centred between the bones they lay 75-90 mm from
     them in some frames (2026-12-24). No labels: consistency, not error."""
     from hpe_cli.model.hand_model import TIP_JOINTS
 
