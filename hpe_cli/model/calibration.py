@@ -272,6 +272,31 @@ def _fit_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return vt.T @ np.diag([1.0, 1.0, d]) @ u.T
 
 
+def _average_hand_fit(
+    mcps: np.ndarray,
+    tips: np.ndarray,
+    finger_lengths_m: np.ndarray,
+    hand: str,
+    normal: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The average hand fitted to the calibrated knuckles (see `anatomical_wrist`): its wrist
+    (3,) m in camera coordinates, its orientation (3, 3) (hand frame → camera) and the scale
+    (3,) of its hand frame (radio-ulnar by the knuckle span with the side's sign,
+    proximo-distal and dorso-palmar by the fingers' lengths)."""
+    avg = HandShape.default().roots[1:]  # (4, 3): index … little MCP
+    size = float(np.median(np.asarray(finger_lengths_m) / AVERAGE_FINGER_LENGTHS_M))
+    span = mcps[4] - mcps[1]
+    breadth = float(np.linalg.norm(span) / np.linalg.norm(avg[3] - avg[0]))
+    scale = np.array([-breadth if hand == "left" else breadth, size, size])
+    local = avg * scale  # (4, 3) the knuckles, wrist at 0
+    a = np.stack([local[3] - local[0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    b = np.stack([span, tips[2] - mcps[2], normal])
+    rot = _fit_rotation(
+        a / np.linalg.norm(a, axis=1, keepdims=True), b / np.linalg.norm(b, axis=1, keepdims=True)
+    )
+    return mcps[1:5].mean(axis=0) - rot @ local.mean(axis=0), rot, scale
+
+
 def anatomical_wrist(
     mcps: np.ndarray,
     tips: np.ndarray,
@@ -293,18 +318,22 @@ def anatomical_wrist(
     knuckles' centroid. The wrist is where that puts the average hand's origin, a palm length
     behind the knuckles. The palm circle's far side (the forearm cut) is not used: the circle
     drifts onto the fingers when they close up (by 60 mm on a broad hand)."""
-    avg = HandShape.default().roots[1:]  # (4, 3): index … little MCP
-    size = float(np.median(np.asarray(finger_lengths_m) / AVERAGE_FINGER_LENGTHS_M))
-    span = mcps[4] - mcps[1]
-    breadth = float(np.linalg.norm(span) / np.linalg.norm(avg[3] - avg[0]))
-    m = np.array([-1.0 if hand == "left" else 1.0, 1.0, 1.0])
-    local = avg * np.array([breadth, size, size]) * m  # (4, 3) the knuckles, wrist at 0
-    a = np.stack([local[3] - local[0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    b = np.stack([span, tips[2] - mcps[2], normal])
-    rot = _fit_rotation(
-        a / np.linalg.norm(a, axis=1, keepdims=True), b / np.linalg.norm(b, axis=1, keepdims=True)
-    )
-    return mcps[1:].mean(axis=0) - rot @ local.mean(axis=0), rot
+    position, rot, _ = _average_hand_fit(mcps, tips, finger_lengths_m, hand, normal)
+    return position, rot
+
+
+def average_thumb_cmc(
+    mcps: np.ndarray,
+    tips: np.ndarray,
+    finger_lengths_m: np.ndarray,
+    hand: str,
+    normal: np.ndarray,
+) -> np.ndarray:
+    """Where the thumb's CMC joint (3,) m, camera coordinates, lies in the average hand fitted
+    to the calibrated knuckles of index…little (`anatomical_wrist`): the joint-centre model's
+    CMC (HandShape.default, after Buchholz et al. 1992) scaled as the knuckles are."""
+    position, rot, scale = _average_hand_fit(mcps, tips, finger_lengths_m, hand, normal)
+    return position + rot @ (HandShape.default().roots[0] * scale)
 
 
 def _average_web_levels_m(web_offset_ratio: float) -> np.ndarray:
@@ -441,6 +470,16 @@ def calibrate_frame(
     # hand's breadth at the metacarpals
     fl = fuse_finger_lengths(fl, params, 2.0 * pre.palm_radius_m)
     mcps = tips + dirs * fl[:, None]
+    # initial pose: direction carpus → palm, up = palm normal toward the back of the hand
+    rot = detected_rotation(
+        res, hand, None, params.min_fingers_for_detection, params.min_fingers_for_thumb_side
+    )
+    # the thumb's MCP lies its length back from the tip toward the CMC: the geodesic path runs
+    # from the tip straight for the palm centre, inside the thumb's turn toward its CMC, so it
+    # enters the palm where the MCP is far but not in its direction
+    cmc = average_thumb_cmc(mcps, tips, fl, hand, rot[:, 2])
+    dirs[0] = (cmc - tips[0]) / np.linalg.norm(cmc - tips[0])
+    mcps[0] = tips[0] + dirs[0] * fl[0]
     if not np.isfinite(fl).all():
         return refused(0.5, "no depth at the thumb web")
     ratio = fl[2] / (2.0 * pre.palm_radius_m)
@@ -452,10 +491,6 @@ def calibrate_frame(
             np.argmax((fl < params.min_calibrated_finger_m) | (fl > params.max_calibrated_finger_m))
         )
         return refused(0.5, f"{FINGERS[f]} length {fl[f] * 1000:.0f} mm is implausible")
-    # initial pose: direction carpus → palm, up = palm normal toward the back of the hand
-    rot = detected_rotation(
-        res, hand, None, params.min_fingers_for_detection, params.min_fingers_for_thumb_side
-    )
     gap = np.minimum(d.depth_m / params.full_gap_depth_m, 1.0).mean()  # deep gaps score in full
     # stretched: the median bend of the four fingers' paths (the thumb's path curves into the
     # palm even when stretched)

@@ -17,7 +17,7 @@ class ModelParams:
     # a fingertip the hull skips is a stretched finger's (its gaps are looked for below the
     # line between the tips) if it lies at most this much deeper inside the hull than most
     max_tip_inside_hull_m: float = 0.01  # a skipped tip this close to the hull is stretched
-    thumb_mcp_palm_ratio: float = 1.35  # thumb MCP: this × inscribed palm radius from its centre
+    thumb_mcp_palm_ratio: float = 1.35  # thumb length: to this × palm radius from the palm centre
     # a stretched thumb's tip lies 1.3–3.1 palm radii from the palm centre in the palm's plane
     # (broad hands the least; 20 random anatomies, both renderers), 45–100° round from the
     # hand's axis; the tip seen in its place when it folds across the palm 0.3–2.3 radii out,

@@ -116,6 +116,18 @@ def test_the_calibrated_knuckles_lie_at_the_true_knuckles_depth(random_open_hand
         assert abs(np.mean(depth_mm)) < 3.0, (d.name, np.round(np.mean(depth_mm, axis=0), 1))
 
 
+def test_the_calibrated_thumb_knuckle_lies_toward_the_thumbs_cmc(random_open_hands):
+    """The thumb's MCP lies its measured length back from the tip toward the CMC of the
+    average hand fitted to the four knuckles: each anatomy's median error is within 5 mm. Where
+    the thumb's centred path enters the palm, the former MCP, it was 5.4–8.1 mm off on these
+    (the path runs from the tip for the palm centre, inside the thumb's turn; 2.3–4.0 now)."""
+    for d, hand in random_open_hands:
+        joints, cals = _calibrated_frames(d, hand)
+        err = [np.linalg.norm(c.mcps[0] - joints[c.index, 2]) for c in cals if c.ok]
+        assert len(err) >= 2, (d.name, [c.reason for c in cals])
+        assert np.median(err) < 0.005, (d.name, np.round(np.array(err) * 1000, 1))
+
+
 def _arc_webs_camera(shift_m: float = 0.0):
     """The average hand's three finger webs and fingertips in a camera frame (palm facing the
     camera 0.6 m away, fingers up the image), the webs `shift_m` along the hand's axis."""
