@@ -470,16 +470,6 @@ def calibrate_frame(
     # hand's breadth at the metacarpals
     fl = fuse_finger_lengths(fl, params, 2.0 * pre.palm_radius_m)
     mcps = tips + dirs * fl[:, None]
-    # initial pose: direction carpus → palm, up = palm normal toward the back of the hand
-    rot = detected_rotation(
-        res, hand, None, params.min_fingers_for_detection, params.min_fingers_for_thumb_side
-    )
-    # the thumb's MCP lies its length back from the tip toward the CMC: the geodesic path runs
-    # from the tip straight for the palm centre, inside the thumb's turn toward its CMC, so it
-    # enters the palm where the MCP is far but not in its direction
-    cmc = average_thumb_cmc(mcps, tips, fl, hand, rot[:, 2])
-    dirs[0] = (cmc - tips[0]) / np.linalg.norm(cmc - tips[0])
-    mcps[0] = tips[0] + dirs[0] * fl[0]
     if not np.isfinite(fl).all():
         return refused(0.5, "no depth at the thumb web")
     ratio = fl[2] / (2.0 * pre.palm_radius_m)
@@ -491,6 +481,16 @@ def calibrate_frame(
             np.argmax((fl < params.min_calibrated_finger_m) | (fl > params.max_calibrated_finger_m))
         )
         return refused(0.5, f"{FINGERS[f]} length {fl[f] * 1000:.0f} mm is implausible")
+    # initial pose: direction carpus → palm, up = palm normal toward the back of the hand
+    rot = detected_rotation(
+        res, hand, None, params.min_fingers_for_detection, params.min_fingers_for_thumb_side
+    )
+    # the thumb's MCP lies its length back from the tip toward the CMC: the geodesic path runs
+    # from the tip straight for the palm centre, inside the thumb's turn toward its CMC, so it
+    # enters the palm where the MCP is far but not in its direction
+    cmc = average_thumb_cmc(mcps, tips, fl, hand, rot[:, 2])
+    dirs[0] = (cmc - tips[0]) / np.linalg.norm(cmc - tips[0])
+    mcps[0] = tips[0] + dirs[0] * fl[0]
     gap = np.minimum(d.depth_m / params.full_gap_depth_m, 1.0).mean()  # deep gaps score in full
     # stretched: the median bend of the four fingers' paths (the thumb's path curves into the
     # palm even when stretched)
