@@ -1,14 +1,17 @@
 """Calibration accuracy over many adult anatomies, both renderers, distances and hands.
 
     python bench/calibration.py [N] [--renderer capsules|mesh|both] [--jobs J]
+                                [--script NAME|FILE]
 
-Renders the `calibration` pose script for N random anatomies (`hpe synth --anatomy random`,
-seeds 2000…), at distances spread over 0.5–0.9 m, alternately right and left hands, with each
-renderer; calibrates each (`calibrate_capture`, the hand told by the thumb) and prints per
-capture the finger-length errors (mm, estimate − truth), the worst MCP error and the wrist's
-(the hand frame's origin), then the share of fingers within 5 mm and 8 mm, the worst finger,
-MCPs within 10 mm, the wrist's median and worst error, the captures whose calibration was
-refused, and the MCP errors split along the true hand's axis, across the palm and in depth.
+Renders the `calibration` pose script (or `--script`: bench/scripts/ has the same open hand
+with the thumb's MCP flexed 15° and IP 10°, and with the MCP hyperextended 10°) for N random
+anatomies (`hpe synth --anatomy random`, seeds 2000…), at distances spread over 0.5–0.9 m,
+alternately right and left hands, with each renderer; calibrates each (`calibrate_capture`, the
+hand told by the thumb) and prints per capture the finger-length errors (mm, estimate − truth),
+the worst MCP error and the wrist's (the hand frame's origin), then the share of fingers within
+5 mm and 8 mm, the worst finger, MCPs within 10 mm, the wrist's median and worst error, the
+captures whose calibration was refused, and the MCP errors split along the true hand's axis,
+across the palm and in depth.
 Targets (issue 12): 90 % of fingers within 5 mm, all within 8, MCPs within 10 mm, every capture
 accepted.
 """
@@ -30,8 +33,8 @@ import numpy as np  # noqa: E402
 from accuracy import matrix  # noqa: E402  (bench/ is the script's folder)
 
 
-def one(args: tuple[int, float, str, str, Path]) -> dict:
-    seed, distance, hand, renderer, root = args
+def one(args: tuple[int, float, str, str, Path, str]) -> dict:
+    seed, distance, hand, renderer, root, script = args
     from hpe_cli.capture import open_capture
     from hpe_cli.commands.calibrate import calibrate_capture
     from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
@@ -43,7 +46,7 @@ def one(args: tuple[int, float, str, str, Path]) -> dict:
     out = root / f"{renderer}-{seed}"
     write_synthetic(
         out,
-        script="calibration",
+        script=script,
         seed=seed,
         hand=hand,
         distance_m=distance,
@@ -83,11 +86,12 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--first-seed", type=int, default=2000)
     ap.add_argument("--json", type=Path, default=None, help="also write the rows here")
+    ap.add_argument("--script", default="calibration", help="a shipped pose script or a file")
     a = ap.parse_args()
     renderers = ["capsules", "mesh"] if a.renderer == "both" else [a.renderer]
     with tempfile.TemporaryDirectory() as tmp:
         jobs = [
-            (seed, distance, hand, r, Path(tmp))
+            (seed, distance, hand, r, Path(tmp), a.script)
             for _, seed, distance, hand, r in matrix(["calibration"], renderers, a.n, a.first_seed)
         ]
         with ProcessPoolExecutor(a.jobs) as ex:
