@@ -272,17 +272,28 @@ def _fit_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return vt.T @ np.diag([1.0, 1.0, d]) @ u.T
 
 
-def _average_hand_fit(
+def anatomical_wrist(
     mcps: np.ndarray,
     tips: np.ndarray,
     finger_lengths_m: np.ndarray,
     hand: str,
     normal: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The average hand fitted to the calibrated knuckles (see `anatomical_wrist`): its wrist
-    (3,) m in camera coordinates, its orientation (3, 3) (hand frame → camera) and the scale
-    (3,) of its hand frame (radio-ulnar by the knuckle span with the side's sign,
-    proximo-distal and dorso-palmar by the fingers' lengths)."""
+    """The wrist (radiocarpal joint, the hand frame's origin) (3,) m in camera coordinates,
+    the palm's orientation (3, 3) (hand frame → camera) and the scale (3,) of the average
+    hand's frame that fits the calibrated knuckles (radio-ulnar with the side's sign).
+
+    The average hand's MCPs of index…little (HandShape.default: the wrist at the origin) are
+    scaled, proximo-distally by the hand's size (the median of the calibrated finger lengths
+    (5,) m against the average's; Buchholz et al. 1992 predict the knuckles' axial positions
+    from hand length, as they do the phalanges) and radio-ulnarly by the measured knuckle
+    span (index → little MCP); turned to fit three directions equally: their span onto the
+    measured one, the hand's axis (+y) onto the stretched middle finger (MCP → tip of `mcps`,
+    `tips` (5, 3) m; the middle finger's rest direction is the axis of the hand) and the palm
+    normal (+z) onto `normal` (unit, toward the back of the hand); and placed on the measured
+    knuckles' centroid. The wrist is where that puts the average hand's origin, a palm length
+    behind the knuckles. The palm circle's far side (the forearm cut) is not used: the circle
+    drifts onto the fingers when they close up (by 60 mm on a broad hand)."""
     avg = HandShape.default().roots[1:]  # (4, 3): index … little MCP
     size = float(np.median(np.asarray(finger_lengths_m) / AVERAGE_FINGER_LENGTHS_M))
     span = mcps[4] - mcps[1]
@@ -297,42 +308,11 @@ def _average_hand_fit(
     return mcps[1:5].mean(axis=0) - rot @ local.mean(axis=0), rot, scale
 
 
-def anatomical_wrist(
-    mcps: np.ndarray,
-    tips: np.ndarray,
-    finger_lengths_m: np.ndarray,
-    hand: str,
-    normal: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The wrist (radiocarpal joint, the hand frame's origin) (3,) m in camera coordinates
-    and the palm's orientation (3, 3) (hand frame → camera), from the calibrated knuckles.
-
-    The average hand's MCPs of index…little (HandShape.default: the wrist at the origin) are
-    scaled, proximo-distally by the hand's size (the median of the calibrated finger lengths
-    (5,) m against the average's; Buchholz et al. 1992 predict the knuckles' axial positions
-    from hand length, as they do the phalanges) and radio-ulnarly by the measured knuckle
-    span (index → little MCP); turned to fit three directions equally: their span onto the
-    measured one, the hand's axis (+y) onto the stretched middle finger (MCP → tip of `mcps`,
-    `tips` (5, 3) m; the middle finger's rest direction is the axis of the hand) and the palm
-    normal (+z) onto `normal` (unit, toward the back of the hand); and placed on the measured
-    knuckles' centroid. The wrist is where that puts the average hand's origin, a palm length
-    behind the knuckles. The palm circle's far side (the forearm cut) is not used: the circle
-    drifts onto the fingers when they close up (by 60 mm on a broad hand)."""
-    position, rot, _ = _average_hand_fit(mcps, tips, finger_lengths_m, hand, normal)
-    return position, rot
-
-
-def average_thumb_cmc(
-    mcps: np.ndarray,
-    tips: np.ndarray,
-    finger_lengths_m: np.ndarray,
-    hand: str,
-    normal: np.ndarray,
-) -> np.ndarray:
+def average_thumb_cmc(position: np.ndarray, rot: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """Where the thumb's CMC joint (3,) m, camera coordinates, lies in the average hand fitted
-    to the calibrated knuckles of index…little (`anatomical_wrist`): the joint-centre model's
-    CMC (HandShape.default, after Buchholz et al. 1992) scaled as the knuckles are."""
-    position, rot, scale = _average_hand_fit(mcps, tips, finger_lengths_m, hand, normal)
+    to the calibrated knuckles of index…little (`anatomical_wrist`'s wrist `position`,
+    orientation `rot` and `scale`): the joint-centre model's CMC (HandShape.default, after
+    Buchholz et al. 1992) scaled as the knuckles are."""
     return position + rot @ (HandShape.default().roots[0] * scale)
 
 
@@ -488,7 +468,8 @@ def calibrate_frame(
     # the thumb's MCP lies its length back from the tip toward the CMC: the geodesic path runs
     # from the tip straight for the palm centre, inside the thumb's turn toward its CMC, so it
     # enters the palm where the MCP is far but not in its direction
-    cmc = average_thumb_cmc(mcps, tips, fl, hand, rot[:, 2])
+    wrist, palm_rot, palm_scale = anatomical_wrist(mcps, tips, fl, hand, rot[:, 2])
+    cmc = average_thumb_cmc(wrist, palm_rot, palm_scale)
     dirs[0] = (cmc - tips[0]) / np.linalg.norm(cmc - tips[0])
     mcps[0] = tips[0] + dirs[0] * fl[0]
     gap = np.minimum(d.depth_m / params.full_gap_depth_m, 1.0).mean()  # deep gaps score in full
@@ -505,7 +486,7 @@ def calibrate_frame(
         tips.copy(),
         fl,
         rot,
-        anatomical_wrist(mcps, tips, fl, hand, rot[:, 2])[0],
+        wrist,
         pre.palm_center.copy(),
         pre.palm_radius_m,
         d,
