@@ -783,8 +783,11 @@ class ModelTracker:
                 note = f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
                 rot, pos = self.rotation, self.position
                 paths, tips = self._assign(res, rot, pos)
+        # a fresh start has no previous frame to move the hidden fingers from: they take the
+        # curl that fits the depth at once, from the relaxed hand (as the start's fit posed them)
+        prev, gain = (self.relaxed, 1.0) if fresh else (self.angles, None)
         angles, al, cases, tips, measured = self._pose_chains(
-            res, rot, pos, paths, tips, self.angles
+            res, rot, pos, paths, tips, prev, gain=gain
         )
         if p.aligned_depth_check and p.hidden_fit and self.camera is not None:
             angles, tips, measured, cases = self._curl_where_depth_says(

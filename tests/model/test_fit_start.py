@@ -60,6 +60,25 @@ def test_a_hand_no_detection_starts_gets_joints_on_every_frame_near_the_truth(
     assert err[:, PALM].mean() * 1000 < 25.0, err[:, PALM].mean(axis=0) * 1000
 
 
+@pytest.mark.parametrize(
+    ("script", "seed", "renderer", "curled"),
+    [("fist-only", 4501, "capsules", [1, 2, 3, 4]), ("point-only", 4502, "mesh", [2, 3, 4])],
+)
+def test_the_frame_a_fit_starts_on_has_its_hidden_fingers_curled_as_the_fit_found_them(
+    root, script, seed, renderer, curled
+):
+    """The start frame's fingers that no path measures take the curl that fits the depth at
+    once, and so do the frames tracked backward from it: they have no previous frame to move
+    from by `hidden_gain`. Before (2026-12-24) they moved half way from a flat hand, and the
+    start frame's curled fingertips were 55–77 mm off (7–24 mm now)."""
+    gt, _, out = _track(root, script, seed, renderer, NO_DETECTION)
+    start = next(i for i, tf in enumerate(out) if tf.model.rotation is not None and not tf.backward)
+    tips = TIP_JOINTS[curled]
+    for i in (start, start - 1):
+        err = np.linalg.norm(out[i].model.joints[tips] - gt.joints[i][tips], axis=-1) * 1000
+        assert err.mean() < 25.0, (i, err)
+
+
 def test_without_the_fit_the_same_frames_get_no_joints(root):
     params = ModelParams(min_fingers_for_detection=6, fit_start=False)
     _, _, out = _track(root, "fist-only", 4501, "capsules", params)
