@@ -303,7 +303,8 @@ class ModelTracker:
 
     def _track_pose(self, res, dt_s: float) -> tuple[str, str]:
         """Global pose from the previous one by ICP of the palm onto the template; else a
-        re-initialisation from a reliable detection; else the pose is held."""
+        re-initialisation from a reliable detection (or from a fit start that explains the
+        depth better, `_fit_instead`, as on a fresh start); else the pose is held."""
         p = self.params
         self.last_fit = (float("nan"), float("nan"))
         self.refused = False  # a detection was refused: it fits the depth worse
@@ -370,6 +371,12 @@ class ModelTracker:
             if n_det >= max(n_held, p.min_fingers_for_detection):
                 if not self._fits_worse(res, (self.rotation, self.position), det):
                     self._init_from_detection(res)
+                    # as a fresh start does: a fist's knuckles around a palm circle on the
+                    # forearm look like stretched fingers, and a fit may explain it better
+                    start = self._fit_instead(res)
+                    if start is not None:
+                        self._init_pose(res, start[1], start[2], fitted=True)
+                        note += f"; started by fitting the depth ({start[0] * 1000:.1f} mm)"
                     return "reinitialised", note
                 # a fist's knuckles around a palm circle on the forearm fit as fingers
                 self.refused = True
@@ -442,7 +449,9 @@ class ModelTracker:
             self._fit_now = False
         return mf if mf.rotation is not None else None
 
-    def _fit_start(self, res, fit=None) -> tuple[float, np.ndarray, np.ndarray] | None:
+    def _fit_start(
+        self, res, fit=None, polish: bool = True
+    ) -> tuple[float, np.ndarray, np.ndarray] | None:
         """A start for a hand with fewer stretched fingers than a detection needs (a fist, a
         pointing hand): the placement (rotation, wrist) of the model, the detected
         orientation turned about the palm normal and about the hand's axis, moved along the
@@ -451,7 +460,9 @@ class ModelTracker:
         with the fingers curled (explained_depth.rigid_fit_costs, from
         `fit_start_min_curl` to a fist), the best `fit_start_refine` refined by a local
         search, and those scored again with their fingers aligned to the candidates they
-        fit and the others curled to fit the depth. None when even the best disagrees by
+        fit and the others curled to fit the depth; the best of them, with `polish` (and
+        `fit_start_polish`), moved by a local search on that score (`_polish`). None when
+        even the best disagrees by
         more than `fit_start_max_cost_m` or leaves more than `fit_start_max_far_fraction` of
         the hand's points farther than `fit_start_far_m` from the model (not a hand: a desk
         edge, an arm, a lap), or when the palm circle is not of the calibrated size. `fit`:
@@ -549,6 +560,8 @@ class ModelTracker:
             key=lambda b: b[0],
         )
         cost, joints, rot, pos = best
+        if polish and p.fit_start_polish:
+            cost, joints, rot, pos = self._polish(res, fit, cost, joints, rot, pos)
         if cost > p.fit_start_max_cost_m:
             return None
         # a hand's points lie on the hand: a fit that leaves many far from it is on
@@ -558,22 +571,58 @@ class ModelTracker:
             return None
         return cost, rot, pos
 
+    def _polish(
+        self, res, fit: tuple, cost: float, joints: np.ndarray, rot: np.ndarray, pos: np.ndarray
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """A fit start's best placement (rot, wrist pos, its `_fit_cost` and joints) moved by
+        a local search on `_fit_cost` itself, fingers aligned and curled to fit as they are
+        posed: turns about the hand's three axes through the palm centre and shifts along
+        them, `fit_start_turn_step_deg` and `fit_start_step_m`, halved twice. The grid before
+        it scores a rigid curled hand, whose optimum lies off the posed hand's (a fist's
+        thumb folded otherwise, a palm thicker than the model's). Returns the same four."""
+        from hpe_cli.model.rotations import matrices_about
+
+        p = self.params
+        turn, shift = np.deg2rad(p.fit_start_turn_step_deg), p.fit_start_step_m
+        for k in (1.0, 0.5, 0.25):
+            while True:
+                pc = palm_center(self.shape, rot, pos)
+                tries = []
+                for ax in range(3):
+                    for sign in (1.0, -1.0):
+                        r2 = matrices_about(rot[:, ax], np.array([sign * k * turn]))[0] @ rot
+                        tries.append((r2, wrist_for_palm_center(self.shape, r2, pc)))
+                        tries.append((rot, pos + sign * k * shift * rot[:, ax]))
+                scored = [(*self._fit_cost(res, r, w, fit, joints=True), r, w) for r, w in tries]
+                c, j, r, w = min(scored, key=lambda b: b[0])
+                if c >= cost:
+                    break
+                cost, joints, rot, pos = c, j, r, w
+        return cost, joints, rot, pos
+
     def _fit_instead(self, res) -> tuple[float, np.ndarray, np.ndarray] | None:
         """A fit start (`_fit_start`) for a fresh start on a detection, when it explains the
         depth better than the detected pose just set by `fit_instead_margin_m`: a fist's
         knuckles and thumb around a palm circle on the forearm look like stretched fingers.
-        None: keep the detection."""
+        The two are compared before the fit's polish (`_polish`, which the detection does
+        not get); the fit taken is polished. None: keep the detection."""
         p = self.params
         if not p.fit_instead:
             return None
         fit = self._fit_frame(res)
         if fit is None:
             return None
-        start = self._fit_start(res, fit)
+        start = self._fit_start(res, fit, polish=False)
         if start is None:
             return None
         det = self._fit_cost(res, self.rotation, self.position, fit)
-        return start if start[0] < det - p.fit_instead_margin_m else None
+        if start[0] >= det - p.fit_instead_margin_m:
+            return None
+        if not p.fit_start_polish:
+            return start
+        cost, joints = self._fit_cost(res, start[1], start[2], fit, joints=True)
+        cost, _, rot, pos = self._polish(res, fit, cost, joints, start[1], start[2])
+        return cost, rot, pos
 
     def _fits_worse(self, res, held: tuple, other: tuple) -> bool:
         """Whether the pose `other` (rotation, wrist) explains the frame's depth worse than

@@ -122,6 +122,7 @@ class ModelParams:
     fit_start_curl_steps: int = 3  # finger curls tried, evenly
     fit_start_points: int = 300  # hand points compared with each placement, at most
     fit_start_refine: int = 3  # best placements of a coarse grid searched further
+    fit_start_polish: bool = True  # the best placement moved by a local search on the posed hand
     # a hand's points run on past the wrist onto the forearm as far as the forearm cut leaves
     # them: a fit explains them by a forearm of half a wrist's girth over π (ANSUR II, Gordon
     # et al. 2014: wrist circumference ≈ 152 mm women, 175 mm men) that it does not look for
@@ -130,7 +131,7 @@ class ModelParams:
     fit_start_max_cost_m: float = 0.012  # a best fit disagreeing more is no hand (a desk edge)
     fit_start_far_m: float = 0.02  # a hand point this far from the fitted model is not on it
     fit_start_max_far_fraction: float = 0.15  # more of the points off the fit: no hand (an arm)
-    fit_instead: bool = True  # a fresh start from a detection also tries a fit start
+    fit_instead: bool = True  # a start or re-initialisation from a detection also tries a fit
     fit_instead_margin_m: float = 0.002  # ...taken if it explains the depth this much better
     override_depth_margin_m: float = 0.001  # a detection worse by this in the depth: no override
     # with fewer stretched fingers than a detection needs, ICP on the palm hardly pins its turn

@@ -18,6 +18,7 @@ from tests.synth_captures import random_hand
 PALM = [0, *(TIP_JOINTS[1:] - 3)]  # the wrist and the MCPs of index … little
 # no detection can start the model: it needs more fingers than a hand has
 NO_DETECTION = ModelParams(min_fingers_for_detection=6)
+P = ModelParams()
 
 
 def _track(root, script: str, seed: int, renderer: str, params: ModelParams):
@@ -77,6 +78,42 @@ def test_the_frame_a_fit_starts_on_has_its_hidden_fingers_curled_as_the_fit_foun
     for i in (start, start - 1):
         err = np.linalg.norm(out[i].model.joints[tips] - gt.joints[i][tips], axis=-1) * 1000
         assert err.mean() < 25.0, (i, err)
+
+
+def test_a_fit_start_polished_on_the_posed_hand_lies_nearer_the_truth(root):
+    """The fit start's grid scores a rigid curled hand; the placement it picks is then moved
+    by a local search on the posed hand's own fit (`fit_start_polish`). Over the starts on
+    the five frames `BackwardFill` tries (the last, 0.2 s apart) of a capsule fist and two
+    mesh fists (average hand, random anatomies, 0.6 m), the polished starts' mean 21-joint
+    error is at least 2 mm below the grid's (17.2 → 13.5 mm, 2026-12-24), and each polished
+    start agrees with the depth at least as well as the grid's."""
+    grid, polished = [], []
+    for script, seed, renderer in [
+        ("fist-only", 4501, "capsules"),
+        ("fist-only", 4503, "mesh"),
+        ("fist-only", 4504, "mesh"),
+    ]:
+        cap_dir = root / f"{script}-{renderer}-{seed}"
+        if not cap_dir.exists():
+            random_hand(cap_dir, script, seed, "right", 0.6, renderer)
+        gt = read_pose_sequence(cap_dir / GROUND_TRUTH)
+        with open_capture(cap_dir) as cap:
+            pipeline = FramePipeline(cap.camera, Params(), "right")
+            frames = [pipeline.process_frame(fr) for fr in cap]
+            tracker = ModelTracker(
+                average_profile([], "right", P, camera=cap.camera), P, cap.camera
+            )
+        for i in range(len(frames) - 1, len(frames) - 11, -2):
+            fit = tracker._fit_frame(frames[i])
+            starts = [tracker._fit_start(frames[i], fit, polish=p) for p in (False, True)]
+            if starts[0] is None:
+                continue
+            assert starts[1] is not None and starts[1][0] <= starts[0][0] + 1e-9
+            for out, (_, rot, pos) in zip((grid, polished), starts, strict=True):
+                _, joints = tracker._fit_cost(frames[i], rot, pos, fit, joints=True)
+                out.append(np.linalg.norm(pos + joints @ rot.T - gt.joints[i], axis=-1).mean())
+    assert len(grid) >= 12
+    assert np.mean(polished) * 1000 < np.mean(grid) * 1000 - 2.0, (np.mean(grid), np.mean(polished))
 
 
 def test_without_the_fit_the_same_frames_get_no_joints(root):

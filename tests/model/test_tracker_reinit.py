@@ -142,7 +142,9 @@ def test_a_fist_after_a_failed_icp_is_held_rather_than_restarted_on_the_forearm(
     fingers, enough for a fresh detection. That restart put the wrist 72–93 mm off for the
     fist's eight frames (joints 74.8 mm; 60.7 over the capture). The detection fits the depth
     worse than the held pose, which is kept and steps toward the depth instead: the wrist
-    within 25 mm on each of those frames (5–17 mm; joints 14.3, 19.8 over the capture)."""
+    within 25 mm on each of those frames (5–17 mm; joints 14.3, 19.8 over the capture; 4–7
+    mm since the fit start's polish). Without that check, the fit a re-initialisation from a
+    detection tries (`fit_instead`, 2026-12-24) also keeps the wrist within 25 mm (14–19)."""
     from hpe_cli.model.params import ModelParams
 
     cap = tmp_path / "cap"
@@ -153,7 +155,8 @@ def test_a_fist_after_a_failed_icp_is_held_rather_than_restarted_on_the_forearm(
     # an override margin no detection exceeds turns the check off
     for name, params in {
         "check": ModelParams(),
-        "none": ModelParams(override_depth_margin_m=1.0),
+        "fit": ModelParams(override_depth_margin_m=1.0),
+        "none": ModelParams(override_depth_margin_m=1.0, fit_instead=False),
     }.items():
         out = tmp_path / f"{name}.h5"
         run_track(CaptureRequest(cap), out, hand="right", quiet=True, model_params=params)
@@ -161,4 +164,5 @@ def test_a_fist_after_a_failed_icp_is_held_rather_than_restarted_on_the_forearm(
         wrist[name] = np.linalg.norm(joints[:, 0] - gt.joints[fist, 0], axis=-1) * 1000
     assert fist.sum() == 8
     assert (wrist["check"] < 25.0).all(), wrist
+    assert (wrist["fit"] < 25.0).all(), wrist
     assert (wrist["none"] > 50.0).all(), wrist
