@@ -462,11 +462,10 @@ class ModelTracker:
         search, and those scored again with their fingers aligned to the candidates they
         fit and the others curled to fit the depth; the best of them, with `polish` (and
         `fit_start_polish`), moved by a local search on that score (`_polish`). None when
-        even the best disagrees by
-        more than `fit_start_max_cost_m` or leaves more than `fit_start_max_far_fraction` of
-        the hand's points farther than `fit_start_far_m` from the model (not a hand: a desk
-        edge, an arm, a lap), or when the palm circle is not of the calibrated size. `fit`:
-        the frame's `_fit_frame`, if already made."""
+        even the best disagrees by more than `fit_start_max_cost_m` or leaves more than
+        `fit_start_max_far_fraction` of the hand's points farther than `fit_start_far_m`
+        from the model (not a hand: a desk edge, an arm, a lap), or when the palm circle is
+        not of the calibrated size. `fit`: the frame's `_fit_frame`, if already made."""
         from hpe_cli.model.explained_depth import model_capsules, surface_distance
         from hpe_cli.model.rotations import matrices_about
 
@@ -601,11 +600,12 @@ class ModelTracker:
         return cost, joints, rot, pos
 
     def _fit_instead(self, res) -> tuple[float, np.ndarray, np.ndarray] | None:
-        """A fit start (`_fit_start`) for a fresh start on a detection, when it explains the
-        depth better than the detected pose just set by `fit_instead_margin_m`: a fist's
-        knuckles and thumb around a palm circle on the forearm look like stretched fingers.
-        The two are compared before the fit's polish (`_polish`, which the detection does
-        not get); the fit taken is polished. None: keep the detection."""
+        """A fit start (`_fit_start`) for a fresh start or a re-initialisation on a
+        detection, when it explains the depth better than the detected pose just set by
+        `fit_instead_margin_m`: a fist's knuckles and thumb around a palm circle on the
+        forearm look like stretched fingers. The two are compared before the fit's polish
+        (`_polish`, which the detection does not get); the fit taken is polished. None: keep
+        the detection."""
         p = self.params
         if not p.fit_instead:
             return None
