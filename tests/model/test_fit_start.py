@@ -71,7 +71,7 @@ def test_the_frame_a_fit_starts_on_has_its_hidden_fingers_curled_as_the_fit_foun
     """The start frame's fingers that no path measures take the curl that fits the depth at
     once, and so do the frames tracked backward from it: they have no previous frame to move
     from by `hidden_gain`. Before (2026-12-24) they moved half way from a flat hand, and the
-    start frame's curled fingertips were 55–77 mm off (7–24 mm now)."""
+    start frame's curled fingertips were 52 and 68 mm off on average (9 and 17 mm now)."""
     gt, _, out = _track(root, script, seed, renderer, NO_DETECTION)
     start = next(i for i, tf in enumerate(out) if tf.model.rotation is not None and not tf.backward)
     tips = TIP_JOINTS[curled]
