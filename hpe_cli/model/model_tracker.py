@@ -373,11 +373,8 @@ class ModelTracker:
                     self._init_from_detection(res)
                     # as a fresh start does: a fist's knuckles around a palm circle on the
                     # forearm look like stretched fingers, and a fit may explain it better
-                    start = self._fit_instead(res)
-                    if start is not None:
-                        self._init_pose(res, start[1], start[2], fitted=True)
-                        note += f"; started by fitting the depth ({start[0] * 1000:.1f} mm)"
-                    return "reinitialised", note
+                    started = self._start_instead(res)
+                    return "reinitialised", f"{note}; {started}" if started else note
                 # a fist's knuckles around a palm circle on the forearm fit as fingers
                 self.refused = True
                 return "held", f"{note}; the detection fits the depth worse: global pose held"
@@ -571,14 +568,22 @@ class ModelTracker:
         return cost, rot, pos
 
     def _polish(
-        self, res, fit: tuple, cost: float, joints: np.ndarray, rot: np.ndarray, pos: np.ndarray
-    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """A fit start's best placement (rot, wrist pos, its `_fit_cost` and joints) moved by
-        a local search on `_fit_cost` itself, fingers aligned and curled to fit as they are
-        posed: turns about the hand's three axes through the palm centre and shifts along
-        them, `fit_start_turn_step_deg` and `fit_start_step_m`, halved twice. The grid before
-        it scores a rigid curled hand, whose optimum lies off the posed hand's (a fist's
-        thumb folded otherwise, a palm thicker than the model's). Returns the same four."""
+        self,
+        res,
+        fit: tuple,
+        cost: float,
+        joints: np.ndarray | None,
+        rot: np.ndarray,
+        pos: np.ndarray,
+    ) -> tuple[float, np.ndarray | None, np.ndarray, np.ndarray]:
+        """A fit start's best placement (rot, wrist pos, its `_fit_cost` and joints, or None
+        where the caller needs no joints back) moved by a local search on `_fit_cost` itself,
+        fingers aligned and curled to fit as they are posed: turns about the hand's three
+        axes through the palm centre and shifts along them, `fit_start_turn_step_deg` and
+        `fit_start_step_m`, halved twice. The grid before it scores a rigid curled hand,
+        whose optimum lies off the posed hand's (a fist's thumb folded otherwise, a palm
+        thicker than the model's). Returns the same four (the joints None only if given None
+        and nothing moved)."""
         from hpe_cli.model.rotations import matrices_about
 
         p = self.params
@@ -620,9 +625,17 @@ class ModelTracker:
             return None
         if not p.fit_start_polish:
             return start
-        cost, joints = self._fit_cost(res, start[1], start[2], fit, joints=True)
-        cost, _, rot, pos = self._polish(res, fit, cost, joints, start[1], start[2])
+        cost, _, rot, pos = self._polish(res, fit, start[0], None, start[1], start[2])
         return cost, rot, pos
+
+    def _start_instead(self, res) -> str:
+        """The pose just set from a detection replaced by a fit start where `_fit_instead`
+        finds one: what the note says of it ("" when the detection stays)."""
+        start = self._fit_instead(res)
+        if start is None:
+            return ""
+        self._init_pose(res, start[1], start[2], fitted=True)
+        return f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
 
     def _fits_worse(self, res, held: tuple, other: tuple) -> bool:
         """Whether the pose `other` (rotation, wrist) explains the frame's depth worse than
@@ -826,10 +839,9 @@ class ModelTracker:
         if fresh and not fitted:
             # a start the detection shows (not clutter that fits no hand) may still be a fist
             # whose knuckles look like fingers around a palm circle on the forearm
-            start = self._fit_instead(res)
-            if start is not None:
-                self._init_pose(res, start[1], start[2], fitted=True)
-                note = f"started by fitting the depth ({start[0] * 1000:.1f} mm)"
+            started = self._start_instead(res)
+            if started:
+                note = started
                 rot, pos = self.rotation, self.position
                 paths, tips = self._assign(res, rot, pos)
         # a fresh start has no previous frame to move the hidden fingers from: they take the
