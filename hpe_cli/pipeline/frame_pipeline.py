@@ -73,6 +73,26 @@ class FramePipeline:
             wt = p.palm_radius_weight
             self.palm_radius_ref = r if ref is None else (1 - wt) * ref + wt * r
 
+    def _recheck_lock(self, depth_m: np.ndarray, tracked: HandLocation) -> HandLocation:
+        """The tracked location, or a fresh search's where that finds the other end of the
+        same arm and can tell it is the hand's: by where the arm leaves the blob, or by its
+        fingers (not merely the nearer end). Within the search window round the previous palm
+        a forearm's end looks like a hand's, and a lock taken on it would hold for good."""
+        p = self.params
+        fresh = localise(depth_m, self.camera, p)
+        if fresh is None or fresh.blob is None or fresh.end_by not in ("cut", "fingers"):
+            return tracked
+        step = p.localise_step_px
+        h, w = fresh.blob.shape
+        u, v = (int(round(c / step)) for c in self.prev_palm[:2])
+        if not (0 <= v < h and 0 <= u < w and fresh.blob[v, u]):
+            return tracked  # another blob: another hand, or the body
+        apart_m = np.hypot(fresh.u - tracked.u, fresh.v - tracked.v) * tracked.z / self.camera.fx
+        if apart_m <= p.track_radius_m:
+            return tracked
+        self.reset()
+        return fresh
+
     def reset(self) -> None:
         """Forget where the hand was (its palm size, `palm_radius_ref`, stays known)."""
         self.prev_palm = None
@@ -111,6 +131,8 @@ class FramePipeline:
             loc = localise(depth_m, self.camera, p, near=hint, source="hint")
         elif self.prev_palm is not None:
             loc = localise(depth_m, self.camera, p, near=self.prev_palm)
+            if loc is not None and p.lock_recheck:
+                loc = self._recheck_lock(depth_m, loc)
         if loc is None and hint is None:
             loc = localise(depth_m, self.camera, p)
         c1 = time.perf_counter()

@@ -9,7 +9,7 @@ farthest from it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -23,7 +23,11 @@ class HandLocation:
 
     `arm_px` (u, v): the middle of the widest cut where the arm leaves the blob, None when
     there is none; `free_px` (u, v): the blob point farthest from it (a fingertip or the
-    knuckles), None without an arm cut.
+    knuckles), None without an arm cut. `end_by` tells what chose that end: "cut" (the arm
+    leaves the blob at the other end), "fingers" (a whole arm in view: its end with the
+    fingers), "nearer" (neither end has clearly more fingers: the nearer one) or "none" (a
+    blob no longer than a hand). `blob`: the blob's pixels on the search grid (every
+    `localise_step_px`-th pixel).
     """
 
     u: float
@@ -33,6 +37,8 @@ class HandLocation:
     source: str  # "search", "tracked" or "hint"
     arm_px: np.ndarray | None = None
     free_px: np.ndarray | None = None
+    end_by: str = "none"
+    blob: np.ndarray | None = field(default=None, repr=False)
 
 
 def localise(
@@ -89,6 +95,7 @@ def localise(
                 float(np.percentile(zc, params.near_depth_percentile)),
                 "search" if near is None else source,
             )
+            loc.blob = comp
             _find_arm(loc, d, comp, us, vs, window, camera, params)
             return loc
         valid &= ~comp  # too small (noise) or too large (a body): look further
@@ -141,13 +148,14 @@ def _find_arm(
         a = cent[1 + int(np.argmax(sizes))]
         far = int(np.argmax((us - a[0]) ** 2 + (vs - a[1]) ** 2))
         f = np.array([us[far], vs[far]], dtype=np.float64)
+        loc.end_by = "cut"
     else:
         # no arm cut: the whole arm is in view, or only a hand. Of the blob's two ends the
         # hand has the fingers (narrow parts an opening removes), else it is the nearer one.
         ends = _hand_end(d, comp, us, vs, m_per_px, params)
         if ends is None:
             return
-        f, a = ends
+        f, a, loc.end_by = ends
     reach = params.hand_reach_m / m_per_px
     near_end = (us - f[0]) ** 2 + (vs - f[1]) ** 2 <= reach**2
     loc.u = float(us[near_end].mean() * step)
@@ -163,9 +171,10 @@ def _hand_end(
     vs: np.ndarray,
     m_per_px: float,
     params: Params,
-) -> tuple[np.ndarray, np.ndarray] | None:
-    """(hand end, arm end) search-grid pixels of a blob with two free ends; None if it is no
-    longer than a hand. `m_per_px`: metres per search-grid pixel at the blob's depth.
+) -> tuple[np.ndarray, np.ndarray, str] | None:
+    """(hand end, arm end) search-grid pixels of a blob with two free ends, and "fingers" or
+    "nearer" for what told them apart; None if it is no longer than a hand. `m_per_px`:
+    metres per search-grid pixel at the blob's depth.
 
     The hand end has the fingers: thin parts that an opening of `max_finger_width_m` removes,
     counted within `hand_end_region_ratio` × `hand_reach_m` of each end; when neither end has
@@ -191,10 +200,10 @@ def _hand_end(
     pi, pj = np.array([us[i], vs[i]], float), np.array([us[j], vs[j]], float)
     ratio, margin = params.hand_end_ratio, params.hand_end_margin
     if score[0] >= ratio * score[1] + margin:
-        return pi, pj
+        return pi, pj, "fingers"
     if score[1] >= ratio * score[0] + margin:
-        return pj, pi
-    return (pi, pj) if depth[0] <= depth[1] else (pj, pi)
+        return pj, pi, "fingers"
+    return (pi, pj, "nearer") if depth[0] <= depth[1] else (pj, pi, "nearer")
 
 
 def _depth_at(depth_m: np.ndarray, u: float, v: float, params: Params) -> float | None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -214,15 +214,7 @@ def preprocess(
     if res is None:
         return None
     if _cut_by_roi(res, depth_m.shape):
-        loc2 = HandLocation(
-            res.palm_px[0],
-            res.palm_px[1],
-            res.palm_surface[2],
-            loc.z_near,
-            loc.source,
-            loc.arm_px,
-            loc.free_px,
-        )
+        loc2 = replace(loc, u=res.palm_px[0], v=res.palm_px[1], z=res.palm_surface[2])
         res = _preprocess(depth_m, camera, loc2, params, prev_forearm_dir) or res
     if not params.min_palm_radius_m <= res.palm_radius_m <= params.max_palm_radius_m:
         return None  # not a hand: a head, a body, a blob of noise

@@ -100,3 +100,43 @@ def test_real_sr305_open_palms_give_a_hand_and_its_tips(sr305_open):
         counts.append(int(np.isfinite(r.fingertips[:, 0]).sum()))
     assert sum(c == 5 for c in counts) >= 7, counts
     assert min(counts) >= 4, counts
+
+
+@pytest.mark.parametrize("recheck", [True, False])
+def test_a_lock_taken_on_the_forearm_end_moves_to_the_hand_a_fresh_search_finds(tmp_path, recheck):
+    """A pointing hand raised above a whole forearm in view (design seed 7210): in the first
+    four frames the forearm's free lower end shows nearly as many thin parts as the hand's
+    end (57 and 69 on the search grid in frame 0), so the nearer end is taken, the forearm's.
+    Searched near the previous palm, that end keeps giving a palm circle with candidate tips:
+    without the re-check of the lock (`recheck=False`, the control) the whole capture is
+    tracked on the forearm, about 0.2 m from the palm."""
+    from hpe_cli.commands.synth import GROUND_TRUTH, write_synthetic
+    from hpe_cli.io.pose_sequence import read_pose_sequence
+
+    cap = tmp_path / "point"
+    write_synthetic(
+        cap,
+        script="point-only",
+        seed=7210,
+        hand="left",
+        distance_m=0.67,
+        fps=10.0,
+        max_frames=12,
+        anatomy="random",
+        wall=False,
+    )
+    gt = read_pose_sequence(cap / GROUND_TRUTH).joints
+    palm_gt = gt[:, [0, 5, 9, 13, 17]].mean(axis=1)  # wrist and MCPs: the palm's middle
+    capture = open_capture(cap)
+    tr = FramePipeline(capture.camera, Params(lock_recheck=recheck), "left")
+    off = []
+    for fr in capture:
+        r = tr.process_frame(fr)
+        assert r.status == "ok"
+        off.append(np.linalg.norm(r.pre.palm_center - palm_gt[fr.index]))
+    off = np.array(off)
+    assert off[0] > 0.15  # the first frame takes the forearm's end, either way
+    if recheck:
+        assert np.all(off[4:] < 0.05)  # the palm circle vs the middle of wrist and MCPs
+    else:
+        assert np.all(off > 0.15)
