@@ -31,6 +31,7 @@ _RANGES_BY_NAME = {
     # and a disc of metres is an image of millions of pixels per frame
     "closing_radius_m": (0.0, 0.05),
     "icp_min_fitness": (0.0, 1.0),
+    "lock_recheck_frames": (0, 10_000),  # 0: the lock is never checked
 }
 
 

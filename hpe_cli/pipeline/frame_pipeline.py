@@ -51,6 +51,7 @@ class FramePipeline:
         self.flip_votes = 0  # frames in a row whose tips put the thumb on the other side
         self.palm_radius_ref: float | None = None  # palm radius of frames with fingers
         self.fingerless = 0  # tracked frames in a row without a fingertip
+        self.tracked = 0  # frames searched near the previous palm since the last full search
 
     def _check_lock(self, pre: Preprocessed, n_tips: int) -> None:
         """Release the tracking lock when the tracked blob stops looking like the hand: no
@@ -74,10 +75,11 @@ class FramePipeline:
             self.palm_radius_ref = r if ref is None else (1 - wt) * ref + wt * r
 
     def _recheck_lock(self, depth_m: np.ndarray, tracked: HandLocation) -> HandLocation:
-        """The tracked location, or a fresh search's where that finds the other end of the
-        same arm and can tell it is the hand's: by where the arm leaves the blob, or by its
-        fingers (not merely the nearer end). Within the search window round the previous palm
-        a forearm's end looks like a hand's, and a lock taken on it would hold for good."""
+        """The tracked location, or a search of the whole frame's where that finds the other
+        end of the same arm and can tell it is the hand's: by where the arm leaves the blob, or
+        by its fingers (not merely the nearer end). Within the search window round the previous
+        palm a forearm's end looks like a hand's, and a lock taken on it would hold for good.
+        Run every `lock_recheck_frames` tracked frames: a search costs about 1.7 ms."""
         p = self.params
         fresh = localise(depth_m, self.camera, p)
         if fresh is None or fresh.blob is None or fresh.end_by not in ("cut", "fingers"):
@@ -87,8 +89,10 @@ class FramePipeline:
         u, v = (int(round(c / step)) for c in self.prev_palm[:2])
         if not (0 <= v < h and 0 <= u < w and fresh.blob[v, u]):
             return tracked  # another blob: another hand, or the body
-        apart_m = np.hypot(fresh.u - tracked.u, fresh.v - tracked.v) * tracked.z / self.camera.fx
-        if apart_m <= p.track_radius_m:
+        # the ends the two take for the hand's, a hand's reach apart: the blob's two ends
+        end = tracked.free_px if tracked.free_px is not None else (tracked.u, tracked.v)
+        apart_px = np.hypot(*(np.asarray(fresh.free_px) - np.asarray(end)))
+        if apart_px * tracked.z / self.camera.fx <= p.hand_reach_m:
             return tracked
         self.reset()
         return fresh
@@ -99,6 +103,7 @@ class FramePipeline:
         self.prev_forearm = None
         self.flip_votes = 0
         self.fingerless = 0
+        self.tracked = 0
 
     def process_frame(
         self, frame, hints: dict[int, tuple[float, float, float]] | None = None
@@ -131,7 +136,12 @@ class FramePipeline:
             loc = localise(depth_m, self.camera, p, near=hint, source="hint")
         elif self.prev_palm is not None:
             loc = localise(depth_m, self.camera, p, near=self.prev_palm)
-            if loc is not None and p.lock_recheck:
+            self.tracked += 1
+            if (
+                loc is not None
+                and p.lock_recheck_frames
+                and self.tracked % p.lock_recheck_frames == 0
+            ):
                 loc = self._recheck_lock(depth_m, loc)
         if loc is None and hint is None:
             loc = localise(depth_m, self.camera, p)

@@ -128,7 +128,8 @@ def test_a_lock_taken_on_the_forearm_end_moves_to_the_hand_a_fresh_search_finds(
     gt = read_pose_sequence(cap / GROUND_TRUTH).joints
     palm_gt = gt[:, [0, 5, 9, 13, 17]].mean(axis=1)  # wrist and MCPs: the palm's middle
     capture = open_capture(cap)
-    tr = FramePipeline(capture.camera, Params(lock_recheck=recheck), "left")
+    params = Params() if recheck else Params(lock_recheck_frames=0)
+    tr = FramePipeline(capture.camera, params, "left")
     off = []
     for fr in capture:
         r = tr.process_frame(fr)
@@ -137,6 +138,8 @@ def test_a_lock_taken_on_the_forearm_end_moves_to_the_hand_a_fresh_search_finds(
     off = np.array(off)
     assert off[0] > 0.15  # the first frame takes the forearm's end, either way
     if recheck:
-        assert np.all(off[4:] < 0.05)  # the palm circle vs the middle of wrist and MCPs
+        # a decisive search by frame 4, checked every lock_recheck_frames tracked frames
+        moved = 4 + params.lock_recheck_frames
+        assert np.all(off[moved:] < 0.05)  # the palm circle vs the middle of wrist and MCPs
     else:
         assert np.all(off > 0.15)
