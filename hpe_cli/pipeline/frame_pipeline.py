@@ -51,7 +51,7 @@ class FramePipeline:
         self.flip_votes = 0  # frames in a row whose tips put the thumb on the other side
         self.palm_radius_ref: float | None = None  # palm radius of frames with fingers
         self.fingerless = 0  # tracked frames in a row without a fingertip
-        self.tracked = 0  # frames searched near the previous palm since the last full search
+        self.tracked = 0  # frames searched near the previous palm since the lock was taken
 
     def _check_lock(self, pre: Preprocessed, n_tips: int) -> None:
         """Release the tracking lock when the tracked blob stops looking like the hand: no

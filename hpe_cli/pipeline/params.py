@@ -20,9 +20,7 @@ class Params:
     max_hand_area_m2: float = 0.09  # a blob larger than this is a body, not a hand
     track_radius_m: float = 0.15  # search radius around the previous palm centre
     hint_depth_window_px: int = 8  # a hint without depth: median depth within this of its pixel
-    lock_recheck_frames: int = (
-        5  # every this many tracked frames, a search of the whole frame too (0: never)
-    )
+    lock_recheck_frames: int = 5  # tracked frames between whole-frame searches (0: never)
     lock_fingerless_frames: int = 15  # tracked frames without a fingertip → search anew
     lock_radius_ratio: float = 1.35  # palm radius this far off the hand's → search anew
     lock_min_tips: int = 3  # frames with this many fingertips measure the hand's palm radius
