@@ -451,8 +451,9 @@ class ModelTracker:
     ) -> tuple[float, np.ndarray, np.ndarray] | None:
         """A start for a hand with fewer stretched fingers than a detection needs (a fist, a
         pointing hand): the placement (rotation, wrist) of the model, the detected
-        orientation turned about the palm normal and about the hand's axis, moved along the
-        axis and away from the camera, that agrees best with the frame's depth both ways
+        orientation (and the one along the forearm's axis, `fit_start_forearm_axis`) turned
+        about the palm normal and about the hand's axis, moved along the axis and away from
+        the camera, that agrees best with the frame's depth both ways
         (`_fit_cost`), and that disagreement (m). A coarse grid of placements is scored
         with the fingers curled (explained_depth.rigid_fit_costs, from
         `fit_start_min_curl` to a fist), the best `fit_start_refine` refined by a local
@@ -480,16 +481,28 @@ class ModelTracker:
         base = detected_rotation(
             res, self.hand, None, p.min_fingers_for_detection, p.min_fingers_for_thumb_side
         )
+        # with a few fingertips found the hand's axis runs from the carpus to the palm circle's
+        # centre, which on a fist's or a pointing hand's folded fingers lies in front of the
+        # palm: the axis tilts toward the camera, a turn the grid does not try. The forearm's
+        # axis (as with no fingertips) is a second guess unless within a tilt step of it
+        guesses = [base]
+        if p.fit_start_forearm_axis:
+            # more fingertips than a frame has: the axis from the forearm
+            n_all = len(res.fingertips) + 1
+            arm = detected_rotation(res, self.hand, None, n_all, p.min_fingers_for_thumb_side)
+            close = np.cos(np.deg2rad(p.fit_start_tilt_step_deg))
+            if np.trace(arm.T @ base) <= 1.0 + 2.0 * close:  # 1 + 2 cos(angle between)
+                guesses.append(arm)
         # a fist's or a pointing hand's outline does not tell which side of the palm faces
-        # the camera: the detected one and the other, turned about the hand's axis
-        bases = np.stack([base, base @ np.diag([-1.0, 1.0, -1.0])])
+        # the camera: each guess and the other side, turned about the hand's axis
+        bases = np.stack([g for b in guesses for g in (b, b @ np.diag([-1.0, 1.0, -1.0]))])
         ray = pre.palm_center / np.linalg.norm(pre.palm_center)
         mpc = self.shape.mirror @ self.shape.palm_center
 
         def place(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             """Placements (rotations, wrists) of q (K, 5): turn about the palm normal and
             about the hand's axis (rad), shift along the axis and depth behind the surface,
-            and the side (0 the detected palm side, 1 the other)."""
+            and the base (`bases`: each guess's detected palm side, then its other side)."""
             rot = np.empty((len(q), 3, 3))
             for side, b in enumerate(bases):
                 k = q[:, 4] == side

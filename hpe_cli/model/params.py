@@ -123,6 +123,7 @@ class ModelParams:
     fit_start_points: int = 300  # hand points compared with each placement, at most
     fit_start_refine: int = 3  # best placements of a coarse grid searched further
     fit_start_polish: bool = True  # the best placement moved by a local search on the posed hand
+    fit_start_forearm_axis: bool = True  # also try the forearm's axis as the hand's in a fit start
     # a hand's points run on past the wrist onto the forearm as far as the forearm cut leaves
     # them: a fit explains them by a forearm of half a wrist's girth over π (ANSUR II, Gordon
     # et al. 2014: wrist circumference ≈ 152 mm women, 175 mm men) that it does not look for

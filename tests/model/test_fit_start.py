@@ -182,3 +182,33 @@ def test_a_fit_explains_the_forearm_past_the_wrist_and_places_the_palm_on_the_ha
         wrist[radius] = np.nanmean(np.linalg.norm(joints[:, 0] - gt[:, 0], axis=-1)) * 1000
     with_arm, without = wrist[ModelParams().forearm_radius_m], wrist[0.0]
     assert with_arm < 20.0 and with_arm < without - 15.0, wrist
+
+
+@pytest.mark.parametrize("forearm_axis", [True, False])
+def test_a_pointing_hand_whose_palm_circle_lies_on_its_folded_fingers_is_fitted_along_its_forearm(
+    tmp_path, forearm_axis
+):
+    """A pointing hand turning into a victory sign (the first 12 frames of `no-open`, capsules,
+    random anatomy 9804, left, 0.74 m, no calibration frame). The fingertip stage takes the
+    folded fingers' knuckles for fingertips, so the detected hand axis runs from the carpus to
+    a palm circle on the folded fingers, in front of the palm: tilted about 45° toward the
+    camera, a turn the fit's grid does not try, and the fit does not beat the detection,
+    which starts the model with the palm turned over (64 mm mean 21-joint error). A fit that
+    also tries the forearm's axis explains the depth better and replaces the detection
+    (13 mm). Without that guess the start stays turned over."""
+    from hpe_cli.capture.open import CaptureRequest
+    from hpe_cli.commands.track import run_track
+
+    cap = tmp_path / "cap"
+    random_hand(cap, "no-open", 9804, "left", 0.74, "capsules", max_frames=12)
+    gt = read_pose_sequence(cap / GROUND_TRUTH).joints
+    out = tmp_path / "poses.h5"
+    params = ModelParams(fit_start_forearm_axis=forearm_axis)
+    run_track(CaptureRequest(cap), out, hand="left", quiet=True, model_params=params)
+    joints = read_pose_sequence(out).joints
+    assert np.isfinite(joints).all(axis=(1, 2)).mean() >= 0.9
+    err = np.nanmean(np.linalg.norm(joints - gt, axis=-1)) * 1000
+    if forearm_axis:
+        assert err < 20.0, err
+    else:
+        assert err > 40.0, err
