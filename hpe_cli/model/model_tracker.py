@@ -481,10 +481,12 @@ class ModelTracker:
         base = detected_rotation(
             res, self.hand, None, p.min_fingers_for_detection, p.min_fingers_for_thumb_side
         )
-        # with a few fingertips found the hand's axis runs from the carpus to the palm circle's
-        # centre, which on a fist's or a pointing hand's folded fingers lies in front of the
-        # palm: the axis tilts toward the camera, a turn the grid does not try. The forearm's
-        # axis (as with no fingertips) is a second guess unless within a tilt step of it
+        # with a few fingertips found, the detected orientation keeps the palm normal and
+        # squares to it the axis from the carpus to the palm circle's centre; on a fist or a
+        # pointing hand the normal is measured partly on the folded fingers and the circle
+        # may lie on them, and either tilts the axis toward or away from the camera, a turn
+        # the grid does not try. The forearm's axis in the image (as with fewer fingertips)
+        # is a second guess unless within a tilt step of it
         guesses = [base]
         if p.fit_start_forearm_axis:
             # more fingertips than a frame has: the axis from the forearm

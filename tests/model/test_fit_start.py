@@ -189,12 +189,12 @@ def test_a_pointing_hand_whose_palm_circle_lies_on_its_folded_fingers_is_fitted_
     tmp_path, forearm_axis
 ):
     """A pointing hand turning into a victory sign (the first 12 frames of `no-open`, capsules,
-    random anatomy 9804, left, 0.74 m, no calibration frame). The fingertip stage takes the
-    folded fingers' knuckles for fingertips, so the detected hand axis runs from the carpus to
-    a palm circle on the folded fingers, in front of the palm: tilted about 45° toward the
-    camera, a turn the fit's grid does not try, and the fit does not beat the detection,
+    random anatomy 9804, left, 0.74 m, no calibration frame). Four fingertips are found (two
+    of them the pointing fingers'), so the detected orientation keeps the palm normal, measured
+    partly on the folded fingers, and the hand's axis squared to it comes out 42° from the
+    forearm's: a turn the fit's grid does not try, and the fit does not beat the detection,
     which starts the model with the palm turned over (64 mm mean 21-joint error). A fit that
-    also tries the forearm's axis explains the depth better and replaces the detection
+    also starts from the forearm's axis explains the depth better and replaces the detection
     (13 mm). Without that guess the start stays turned over."""
     from hpe_cli.capture.open import CaptureRequest
     from hpe_cli.commands.track import run_track
