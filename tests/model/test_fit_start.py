@@ -185,7 +185,7 @@ def test_a_fit_explains_the_forearm_past_the_wrist_and_places_the_palm_on_the_ha
 
 
 @pytest.mark.parametrize("forearm_axis", [True, False])
-def test_a_pointing_hand_whose_palm_circle_lies_on_its_folded_fingers_is_fitted_along_its_forearm(
+def test_a_pointing_hand_whose_palm_normal_tilts_with_its_folded_fingers_is_fit_along_its_forearm(
     tmp_path, forearm_axis
 ):
     """A pointing hand turning into a victory sign (the first 12 frames of `no-open`, capsules,
