@@ -15,6 +15,7 @@ import numpy as np
 
 from hpe_cli.model.hand_model import wrist_for_palm_center
 from hpe_cli.model.params import ModelParams
+from hpe_cli.model.rotations import turn_deg
 
 
 def frame_from_axes(direction: np.ndarray, up: np.ndarray, keep: str = "z") -> np.ndarray:
@@ -238,7 +239,7 @@ def _icp(src, tgt, rotation, position, params: ModelParams, estimation, dt_s: fl
     new_rot = inv_r @ rotation
     new_pos = inv_r @ position + inv_t
     step = float(np.linalg.norm(new_pos - position))
-    turn = float(np.degrees(np.arccos(np.clip((np.trace(inv_r) - 1.0) / 2.0, -1.0, 1.0))))
+    turn = turn_deg(inv_r)
     ok = r.fitness >= params.icp_min_fitness and r.inlier_rmse <= params.icp_max_rmse_m
     reason = "" if ok else f"ICP fitness {r.fitness:.2f}, rmse {r.inlier_rmse * 1000:.1f} mm"
     slipped = False

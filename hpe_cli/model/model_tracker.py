@@ -465,7 +465,7 @@ class ModelTracker:
         from the model (not a hand: a desk edge, an arm, a lap), or when the palm circle is
         not of the calibrated size. `fit`: the frame's `_fit_frame`, if already made."""
         from hpe_cli.model.explained_depth import model_capsules, surface_distance
-        from hpe_cli.model.rotations import matrices_about
+        from hpe_cli.model.rotations import matrices_about, turn_deg
 
         p, pre = self.params, res.pre
         if not p.fit_start or self.camera is None or res.seg is None:
@@ -492,8 +492,7 @@ class ModelTracker:
             # more fingertips than a frame has: the axis from the forearm
             n_all = len(res.fingertips) + 1
             arm = detected_rotation(res, self.hand, None, n_all, p.min_fingers_for_thumb_side)
-            close = np.cos(np.deg2rad(p.fit_start_tilt_step_deg))
-            if np.trace(arm.T @ base) <= 1.0 + 2.0 * close:  # 1 + 2 cos(angle between)
+            if turn_deg(arm @ base.T) >= p.fit_start_tilt_step_deg:
                 guesses.append(arm)
         # a fist's or a pointing hand's outline does not tell which side of the palm faces
         # the camera: each guess and the other side, turned about the hand's axis

@@ -68,4 +68,10 @@ def matrices_about(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.sin(a) * kx + (1.0 - np.cos(a)) * (kx @ kx)
 
 
-__all__ = ["matrices_about", "matrix_of_rotvec", "matrix_of_xyzw", "quaternion_xyzw"]
+def turn_deg(rotation: np.ndarray) -> float:
+    """The angle (deg) of a rotation matrix (3, 3): of a @ b.T, the turn between a and b."""
+    cos = (float(np.trace(rotation)) - 1.0) / 2.0
+    return math.degrees(math.acos(min(max(cos, -1.0), 1.0)))
+
+
+__all__ = ["matrices_about", "matrix_of_rotvec", "matrix_of_xyzw", "quaternion_xyzw", "turn_deg"]
