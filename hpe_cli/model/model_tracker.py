@@ -868,6 +868,8 @@ class ModelTracker:
             angles, tips, measured, cases = self._curl_where_depth_says(
                 res, rot, pos, angles, tips, measured, cases
             )
+        if p.folded_thumb_tip and self.camera is not None and not np.isfinite(tips[0]).all():
+            tips = self._folded_thumb(res, angles, rot, pos, tips)
         self.angles = angles
         if p.smoothing:
             angles = np.clip(self.f_angles(angles, t_s), ANGLE_LIMITS[:, 0], ANGLE_LIMITS[:, 1])
@@ -960,6 +962,38 @@ class ModelTracker:
                 if not self._out_of_palm(res, tips[f : f + 1], p.stretched_fraction)[0]:
                     tips[f] = np.nan
         return angles, tips, measured, cases
+
+    def _folded_thumb(self, res, angles, rot, pos, tips: np.ndarray) -> np.ndarray:
+        """The fingertips to report (5, 3) m with the thumb's, which no path reported, measured
+        where the depth shows the end of the posed thumb's distal phalanx
+        (model/folded_thumb.py); unchanged if it shows none, or if that end is another
+        reported tip's (within `same_tip_m`)."""
+        from hpe_cli.model.folded_thumb import folded_thumb_tip
+
+        p = self.params
+        joints, _ = forward_kinematics(self.shape, angles, rot, pos)
+        tip = folded_thumb_tip(
+            res.pre.depth,
+            res.pre.mask,
+            self._crop_projection(res),
+            joints[3],
+            joints[4],
+            float(self.shape.radii[0, 2]),
+            p.folded_thumb_step_m,
+            p.folded_thumb_seen_m,
+            p.folded_thumb_start_fraction,
+            p.folded_thumb_reach_radii,
+            p.folded_thumb_sample_m,
+            p.folded_thumb_across_samples,
+        )
+        if tip is None:
+            return tips
+        others = tips[1:][np.isfinite(tips[1:]).all(-1)]
+        if len(others) and np.linalg.norm(others - tip, axis=1).min() < p.same_tip_m:
+            return tips
+        out = tips.copy()
+        out[0] = tip
+        return out
 
     def _hold(self, res, t_s: float) -> ModelFrame | None:
         """The last pose, held, for a frame where the pipeline found no hand (an edge-on palm
