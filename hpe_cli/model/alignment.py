@@ -201,6 +201,14 @@ def curl_angles(f: int, curl: np.ndarray, abduction: float) -> np.ndarray:
     return np.clip(a, lim[:, 0], lim[:, 1])
 
 
+def hook_angles(f: int, curl: np.ndarray, abduction: float) -> np.ndarray:
+    """Chain angles (N, 4) rad of finger f (1–4) for hooks (N,) in 0 (stretched) … 1 (PIP at
+    its largest flexion, DIP = 2/3 PIP) with the MCP extended: a claw, or a hook grip."""
+    a = curl_angles(f, curl, abduction)
+    a[..., 0] = 0.0
+    return a
+
+
 def depth_cost(
     shape: HandShape,
     f: int,
@@ -247,14 +255,16 @@ def hidden_curl(
     miss_m: float,
     prior_m: float,
     points_per_bone: int = ModelParams.hidden_points_per_bone,
+    hook: bool = False,
 ) -> tuple[np.ndarray, float]:
     """The chain angles (4,) rad of finger f (1–4), seen by the segmentation in no path, that
     best agree with the depth image, and their cost (m).
 
-    Candidate curls (`steps`, from stretched to fist, abduction kept from `prev`) are scored
-    by `depth_cost`; that plus `prior_m` per unit of curl away from `prev` picks the curl."""
+    Candidate curls (`steps`, from stretched to fist, abduction kept from `prev`; with `hook`,
+    hooks from stretched to a claw, `hook_angles`) are scored by `depth_cost`; that plus
+    `prior_m` per unit of curl away from `prev` picks the curl."""
     curls = np.linspace(0.0, 1.0, steps)
-    chain = curl_angles(f, curls, float(prev[1]))
+    chain = (hook_angles if hook else curl_angles)(f, curls, float(prev[1]))
     cost = depth_cost(
         shape,
         f,
@@ -354,6 +364,7 @@ __all__ = [
     "depth_cost",
     "hidden_curl",
     "hidden_thumb",
+    "hook_angles",
     "chain_reach",
     "nearest_reach",
     "target_on_path",

@@ -961,6 +961,23 @@ class ModelTracker:
                 measured[f], cases[f] = False, "hidden"
                 if not self._out_of_palm(res, tips[f : f + 1], p.stretched_fraction)[0]:
                     tips[f] = np.nan
+        # a hidden finger curled as in a fist may be hooked instead, its MCP extended (a claw):
+        # the depth one way cannot tell (what the hook hides behind its middle phalanx is
+        # free), the hand's points both ways can
+        for f in range(1, 5):
+            if not p.hidden_hook or cases[f] != "hidden":
+                continue
+            moved = slice(4 * f, 4 * f + 3)
+            alt = angles.copy()
+            alt[4 * f : 4 * f + 4] = self._hidden(res, f, rot, pos, angles, hook=True)
+            j_alt, _ = forward_kinematics(self.shape, alt, rot, pos)
+            a, b, r = model_capsules(self.shape, j_alt)
+            d_f, far_f = capsule_terms(a[moved], b[moved], r[moved], pts, *args, *look)
+            d_alt, far_alt = dist.copy(), far.copy()
+            d_alt[:, moved], far_alt[moved] = d_f, far_f
+            c = terms_cost(d_alt, far_alt[:n_hand], p.unexplained_clip_m)
+            if c < base - p.aligned_depth_margin_m:
+                angles, base, dist, far = alt, c, d_alt, far_alt
         return angles, tips, measured, cases
 
     def _folded_thumb(self, res, angles, rot, pos, tips: np.ndarray) -> np.ndarray:
@@ -1083,10 +1100,10 @@ class ModelTracker:
         return angles, al, cases, tips, measured
 
     def _hidden(
-        self, res, f: int, rot: np.ndarray, pos: np.ndarray, prev: np.ndarray
+        self, res, f: int, rot: np.ndarray, pos: np.ndarray, prev: np.ndarray, hook=False
     ) -> np.ndarray:
-        """Chain angles (4,) of finger f, seen in no path, curled (the thumb folded) to fit
-        the frame's depth."""
+        """Chain angles (4,) of finger f, seen in no path, curled (the thumb folded; with
+        `hook`, index … little hooked, their MCPs extended) to fit the frame's depth."""
         p, pre = self.params, res.pre
         project = self._crop_projection(res)
         if f == 0:
@@ -1125,6 +1142,7 @@ class ModelTracker:
             p.hidden_miss_m,
             p.hidden_prior_m,
             p.hidden_points_per_bone,
+            hook,
         )
         return chain
 

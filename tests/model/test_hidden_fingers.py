@@ -376,6 +376,38 @@ def test_a_claws_bent_knuckles_are_not_reported_as_fingertips(tmp_path, run_hpe,
     assert tips["pip"]["identity_free"]["recall_extended"] >= 0.95, tips["pip"]
 
 
+@pytest.mark.parametrize(("renderer", "seed"), [("capsules", 4531), ("mesh", 4532)])
+def test_a_claws_hidden_fingers_hook_with_their_mcps_extended(tmp_path, run_hpe, renderer, seed):
+    """A claw (MCPs extended, PIPs and DIPs flexed) hides its fingertips behind its middle
+    phalanges: curled as in a fist to fit the depth, a finger folds at the MCP too, and its
+    PIP and DIP stand a proximal phalanx short of where they are. Hooked where the hand's
+    points agree better both ways (`hidden_hook`), the PIPs, DIPs and tips of index … little
+    over the held claw (a random hand calibrated on its open start, 0.7 m) are at least 3 mm
+    nearer the truth on average than without. 2026-12-25: capsules 32.1 → 26.4 mm, mesh 35.0
+    → 28.5 mm (the hook's PIP range is the fist's; the claw's DIPs are still the coupling's)."""
+    script = tmp_path / "claw.toml"
+    script.write_text(CLAW)
+    cap = _synth(
+        run_hpe, tmp_path, renderer, "--script", str(script), "--seed", str(seed),
+        "--out-fps", "10", "--anatomy", "random", "--renderer", renderer, "--distance", "0.7",
+    )  # fmt: skip
+    prof = tmp_path / "claw.json"
+    assert run_hpe("calibrate", str(cap), "-o", str(prof), "-q").returncode == 0
+    params = tmp_path / "no-hook.toml"
+    params.write_text("[model]\nhidden_hook = false\n")
+    distal = np.array([[6, 7, 8], [10, 11, 12], [14, 15, 16], [18, 19, 20]]).ravel()
+    err = {}
+    for name, extra in (("hook", []), ("off", ["--params", str(params)])):
+        out = tmp_path / f"{name}.h5"
+        r = run_hpe("track", str(cap), "-o", str(out), "-q", "--profile", str(prof), *extra)
+        assert r.returncode == 0, r.stderr
+        with h5py.File(out) as f, h5py.File(cap / "ground_truth.h5") as gt:
+            held = gt["timestamps"][:] >= 1.0  # the claw, reached at 1.0 s and held
+            d = np.linalg.norm(f["joints"][:, distal] - gt["joints"][:, distal], axis=-1)
+            err[name] = float(np.nanmean(d[held])) * 1000
+    assert err["hook"] < err["off"] - 3.0, err
+
+
 def test_a_finger_aligned_to_a_knuckle_the_depth_does_not_bear_out_curls_to_fit_it(tmp_path):
     """A capsule fist (random anatomy, seed 9600, 0.5 m), no calibration frame, the average
     hand: a knuckle's short path aligns a chain through space the depth shows empty. Curled
