@@ -928,7 +928,9 @@ class ModelTracker:
         is evidence enough: curling relaxed fingers there cost more than it gained. Angles (20,)
         rad, tips (5, 3) m, measured (5,) and cases (5) as `_pose_chains` returns them; a
         curled finger's tip is no longer reported unless it lies out of the palm as far as
-        a stretched finger's (a fingertip, if not this chain's)."""
+        a stretched finger's (a fingertip, if not this chain's). Then each hidden finger of
+        index … little is hooked instead (its MCP extended, `hidden_hook`) where the hand
+        agrees better so by the same margin."""
         from hpe_cli.model.explained_depth import capsule_terms, model_capsules, terms_cost
 
         p = self.params
@@ -1100,7 +1102,7 @@ class ModelTracker:
         return angles, al, cases, tips, measured
 
     def _hidden(
-        self, res, f: int, rot: np.ndarray, pos: np.ndarray, prev: np.ndarray, hook=False
+        self, res, f: int, rot: np.ndarray, pos: np.ndarray, prev: np.ndarray, hook: bool = False
     ) -> np.ndarray:
         """Chain angles (4,) of finger f, seen in no path, curled (the thumb folded; with
         `hook`, index … little hooked, their MCPs extended) to fit the frame's depth."""
