@@ -945,19 +945,24 @@ class ModelTracker:
         n_hand = len(caps[2]) - (p.forearm_radius_m > 0)  # the forearm is not looked for
         base = terms_cost(dist, far[:n_hand], p.unexplained_clip_m)
         angles, tips, measured, cases = angles.copy(), tips.copy(), measured.copy(), list(cases)
-        for f in np.flatnonzero(measured):
-            # only the finger's three bones move (capsules 4f … 4f + 2, model_capsules)
+
+        def posed(f: int, hook: bool = False):
+            """Finger f fitted to the depth instead: the angles, the whole hand's cost and
+            its terms (only the finger's three bones move: capsules 4f … 4f + 2)."""
             moved = slice(4 * f, 4 * f + 3)
-            if (f == 0 and not p.hidden_thumb_fit) or cases[f] == "case1":
-                continue
             alt = angles.copy()
-            alt[4 * f : 4 * f + 4] = self._hidden(res, f, rot, pos, angles)
+            alt[4 * f : 4 * f + 4] = self._hidden(res, f, rot, pos, angles, hook=hook)
             j_alt, _ = forward_kinematics(self.shape, alt, rot, pos)
             a, b, r = model_capsules(self.shape, j_alt)
             d_f, far_f = capsule_terms(a[moved], b[moved], r[moved], pts, *args, *look)
             d_alt, far_alt = dist.copy(), far.copy()
             d_alt[:, moved], far_alt[moved] = d_f, far_f
-            c = terms_cost(d_alt, far_alt[:n_hand], p.unexplained_clip_m)
+            return alt, terms_cost(d_alt, far_alt[:n_hand], p.unexplained_clip_m), d_alt, far_alt
+
+        for f in np.flatnonzero(measured):
+            if (f == 0 and not p.hidden_thumb_fit) or cases[f] == "case1":
+                continue
+            alt, c, d_alt, far_alt = posed(f)
             if c < base - p.aligned_depth_margin_m:
                 angles, base, dist, far = alt, c, d_alt, far_alt
                 measured[f], cases[f] = False, "hidden"
@@ -969,15 +974,7 @@ class ModelTracker:
         for f in range(1, 5):
             if not p.hidden_hook or cases[f] != "hidden":
                 continue
-            moved = slice(4 * f, 4 * f + 3)
-            alt = angles.copy()
-            alt[4 * f : 4 * f + 4] = self._hidden(res, f, rot, pos, angles, hook=True)
-            j_alt, _ = forward_kinematics(self.shape, alt, rot, pos)
-            a, b, r = model_capsules(self.shape, j_alt)
-            d_f, far_f = capsule_terms(a[moved], b[moved], r[moved], pts, *args, *look)
-            d_alt, far_alt = dist.copy(), far.copy()
-            d_alt[:, moved], far_alt[moved] = d_f, far_f
-            c = terms_cost(d_alt, far_alt[:n_hand], p.unexplained_clip_m)
+            alt, c, d_alt, far_alt = posed(f, hook=True)
             if c < base - p.aligned_depth_margin_m:
                 angles, base, dist, far = alt, c, d_alt, far_alt
         return angles, tips, measured, cases
