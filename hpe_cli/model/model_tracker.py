@@ -928,9 +928,9 @@ class ModelTracker:
         is evidence enough: curling relaxed fingers there cost more than it gained. Angles (20,)
         rad, tips (5, 3) m, measured (5,) and cases (5) as `_pose_chains` returns them; a
         curled finger's tip is no longer reported unless it lies out of the palm as far as
-        a stretched finger's (a fingertip, if not this chain's). Then each hidden finger of
-        index … little is hooked instead (its MCP extended, `hidden_hook`) where the hand
-        agrees better so by the same margin."""
+        a stretched finger's (a fingertip, if not this chain's). With `hidden_hook`, index …
+        little are hooked instead of curled (the MCP extended) where that agrees better, and
+        each hidden one is hooked where the hand agrees better so by the same margin."""
         from hpe_cli.model.explained_depth import capsule_terms, model_capsules, terms_cost
 
         p = self.params
@@ -963,6 +963,10 @@ class ModelTracker:
             if (f == 0 and not p.hidden_thumb_fit) or cases[f] == "case1":
                 continue
             alt, c, d_alt, far_alt = posed(f)
+            if f > 0 and p.hidden_hook:
+                hooked = posed(f, hook=True)
+                if hooked[1] < c:
+                    alt, c, d_alt, far_alt = hooked
             if c < base - p.aligned_depth_margin_m:
                 angles, base, dist, far = alt, c, d_alt, far_alt
                 measured[f], cases[f] = False, "hidden"

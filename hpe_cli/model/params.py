@@ -180,7 +180,7 @@ class ModelParams:
     hidden_prior_m: float = 0.003  # cost per unit of curl away from the previous frame's
     hidden_gain: float = 0.5  # per frame, pull toward the fitted curl
     hidden_thumb_fit: bool = True  # an unmeasured thumb folds to fit the depth, else relaxes
-    hidden_hook: bool = True  # a hidden finger is hooked (a claw) where the hand agrees better
+    hidden_hook: bool = True  # an unseen finger is hooked (a claw) where the hand agrees better
     aligned_depth_check: bool = True  # an aligned finger curls where the depth agrees better
     aligned_depth_margin_m: float = 0.001  # ...by this much, the whole hand, both ways
     thumb_fold_cmc_flex_deg: float = 50.0  # thumb CMC flexion folded across the palm (range's end)
