@@ -85,6 +85,17 @@ def unexplained_m(
     return float(np.minimum(surface_distance(points, a, b, r), clip_m).mean())
 
 
+def hand_pixels(px: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pixel positions (..., 2) (u, v; non-finite ones off the image) rounded and clipped to
+    the image of `mask`: (u, v) integer indices and whether each lies on the image and on the
+    mask."""
+    px = np.rint(np.where(np.isfinite(px), px, -1.0)).astype(np.int64)
+    h, w = mask.shape
+    inside = (px[..., 0] >= 0) & (px[..., 0] < w) & (px[..., 1] >= 0) & (px[..., 1] < h)
+    u, v = np.clip(px[..., 0], 0, w - 1), np.clip(px[..., 1], 0, h - 1)
+    return u, v, inside & mask[v, u]
+
+
 def depth_disagreement_m(
     samples: np.ndarray,
     radius: np.ndarray,
@@ -103,12 +114,8 @@ def depth_disagreement_m(
     more than `tolerance_m` in front of the observed depth costs that much (up to `miss_m`);
     one behind it is occluded and costs nothing (as alignment.depth_cost, for a whole hand)."""
     front = samples[..., 2] - radius
-    px = project(samples)
-    px = np.rint(np.where(np.isfinite(px), px, -1.0)).astype(np.int64)
-    h, w = mask.shape
-    inside = (px[..., 0] >= 0) & (px[..., 0] < w) & (px[..., 1] >= 0) & (px[..., 1] < h)
-    u, v = np.clip(px[..., 0], 0, w - 1), np.clip(px[..., 1], 0, h - 1)
-    on_hand = inside & mask[v, u] & (samples[..., 2] > 0)
+    u, v, on_mask = hand_pixels(project(samples), mask)
+    on_hand = on_mask & (samples[..., 2] > 0)
     ahead = depth_m[v, u] - front - tolerance_m
     return np.where(on_hand, np.clip(ahead, 0.0, miss_m), miss_m).mean(axis=axis)
 
@@ -192,6 +199,7 @@ __all__ = [
     "capsule_samples",
     "capsule_terms",
     "depth_disagreement_m",
+    "hand_pixels",
     "model_capsules",
     "rigid_fit_costs",
     "surface_distance",

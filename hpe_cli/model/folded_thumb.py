@@ -15,6 +15,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from hpe_cli.model.explained_depth import hand_pixels
+
 
 def folded_thumb_tip(
     depth_m: np.ndarray,
@@ -54,7 +56,7 @@ def folded_thumb_tip(
         return None
     centres = ip + s[:, None] * axis  # (S, 3)
     uv = project(centres)  # (S, 2)
-    along = project(centres[-1]) - project(centres[0])
+    along = uv[-1] - uv[0]
     norm = float(np.linalg.norm(along))
     if not np.isfinite(norm) or norm <= 0:
         return None
@@ -62,12 +64,8 @@ def folded_thumb_tip(
     # pixels per metre at the phalanx (a shift along the camera's x axis)
     px_per_m = (project(centres[:1] + np.array([[radius_m, 0.0, 0.0]]))[0, 0] - uv[0, 0]) / radius_m
     offsets = np.linspace(-radius_m, radius_m, across_samples) * px_per_m
-    px = np.rint(uv[:, None, :] + offsets[None, :, None] * across).astype(np.int64)  # (S, A, 2)
-    h, w = depth_m.shape
-    inside = (px[..., 0] >= 0) & (px[..., 0] < w) & (px[..., 1] >= 0) & (px[..., 1] < h)
-    u = np.clip(px[..., 0], 0, w - 1)
-    v = np.clip(px[..., 1], 0, h - 1)
-    z = np.where(inside & mask[v, u] & (depth_m[v, u] > 0), depth_m[v, u], np.inf)
+    u, v, on_hand = hand_pixels(uv[:, None, :] + offsets[None, :, None] * across, mask)
+    z = np.where(on_hand & (depth_m[v, u] > 0), depth_m[v, u], np.inf)  # (S, A)
     ridge = z.min(axis=1)  # (S,) m, inf where no hand is seen across the axis
     if not np.isfinite(ridge[0]) or abs(ridge[0] - (centres[0, 2] - radius_m)) > seen_tolerance_m:
         return None

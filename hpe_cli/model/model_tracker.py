@@ -989,15 +989,16 @@ class ModelTracker:
         (model/folded_thumb.py); unchanged if it shows none, or if that end is another
         reported tip's (within `same_tip_m`)."""
         from hpe_cli.model.folded_thumb import folded_thumb_tip
+        from hpe_cli.model.hand_model import chain_positions
 
         p = self.params
-        joints, _ = forward_kinematics(self.shape, angles, rot, pos)
+        thumb = chain_positions(self.shape, 0, angles[:4], rot, pos)  # CMC, MCP, IP, tip
         tip = folded_thumb_tip(
             res.pre.depth,
             res.pre.mask,
             self._crop_projection(res),
-            joints[3],
-            joints[4],
+            thumb[2],
+            thumb[3],
             float(self.shape.radii[0, 2]),
             p.folded_thumb_step_m,
             p.folded_thumb_seen_m,
