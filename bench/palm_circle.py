@@ -11,9 +11,11 @@ renderer, at 0.5–0.9 m, both hands, it runs the pipeline on every frame and ex
 circle's centre in the true hand's frame (mirrored to a right hand, thumb toward −x): across
 the palm from the four MCPs' mean, in units of the index–little MCP span, and along the hand
 from the wrist, in units of the wrist → middle MCP length. It prints the median per capture and
-per script, and the same figures from the calibrated profile of each real SR305 capture in
-../shared/data (its palm centre against its own MCPs: no labels there). The average hand
-(`HandShape.default`) spans 50 mm and is 89 mm long.
+per script, the share of frames whose centre lies off the palm along the hand — behind the
+wrist (on the forearm: a fist's circle where the forearm is as wide as the fist) or beyond the
+middle MCP (on the fingers) — and the same medians from the calibrated profile of each real
+SR305 capture in ../shared/data (its palm centre against its own MCPs: no labels there). The
+average hand (`HandShape.default`) spans 50 mm and is 89 mm long.
 """
 
 from __future__ import annotations
@@ -76,6 +78,8 @@ def one(args: tuple[str, int, float, str, str, Path]) -> dict:
         "frames": len(across),
         "across": float(np.median(across)) if across else float("nan"),
         "along": float(np.median(along)) if along else float("nan"),
+        "forearm": float(np.mean(np.array(along) < 0.0)) if along else float("nan"),
+        "fingers": float(np.mean(np.array(along) > 1.0)) if along else float("nan"),
     }
 
 
@@ -124,19 +128,26 @@ def main() -> None:
         with ProcessPoolExecutor(a.jobs) as ex:
             rows = list(ex.map(one, jobs))
     head = f"{'script':<12} {'renderer':<9} {'seed':>5} {'frames':>6}"
-    print(f"{head}  across (× span)  along (× length)")
+    print(f"{head}  across (× span)  along (× length)  on forearm  on fingers")
     for r in rows:
         print(
             f"{r['script']:<12} {r['renderer']:<9} {r['seed']:>5} {r['frames']:>6}  "
-            f"{r['across']:+15.3f}  {r['along']:16.3f}"
+            f"{r['across']:+15.3f}  {r['along']:16.3f}  {r['forearm']:10.3f}  {r['fingers']:10.3f}"
         )
     print()
     for s in scripts:
-        rs = [r for r in rows if r["script"] == s]
-        print(
-            f"{s:<12} median across {np.nanmedian([r['across'] for r in rs]):+.3f} × span, "
-            f"along {np.nanmedian([r['along'] for r in rs]):.3f} × length ({len(rs)} captures)"
-        )
+        for renderer in ("capsules", "mesh"):
+            rs = [r for r in rows if r["script"] == s and r["renderer"] == renderer]
+            n = max(sum(r["frames"] for r in rs), 1)
+            on_arm = sum(r["forearm"] * r["frames"] for r in rs) / n
+            on_fingers = sum(r["fingers"] * r["frames"] for r in rs) / n
+            print(
+                f"{s:<12} {renderer:<9} median across "
+                f"{np.nanmedian([r['across'] for r in rs]):+.3f} × span, "
+                f"along {np.nanmedian([r['along'] for r in rs]):.3f} × length; "
+                f"on the forearm {on_arm:.3f}, on the fingers {on_fingers:.3f} "
+                f"of {n} frames ({len(rs)} captures)"
+            )
     print(
         f"{'all':<12} median across {np.nanmedian([r['across'] for r in rows]):+.3f} × span, "
         f"along {np.nanmedian([r['along'] for r in rows]):.3f} × length"
