@@ -182,17 +182,18 @@ def _palm_peak(
     win = dt[max(f * sv - f, 0) : f * sv + f + 1, max(f * su - f, 0) : f * su + f + 1]
     wv, wu = divmod(int(np.argmax(win)), win.shape[1])
     other = (max(f * sv - f, 0) + wv) * w + max(f * su - f, 0) + wu
-    big = np.array(divmod(top_k, w), dtype=np.float64)  # (v, u)
-    small = np.array(divmod(other, w), dtype=np.float64)
-    sep = float(np.linalg.norm(big - small))
+    at_top = np.array(divmod(top_k, w), dtype=np.float64)  # (v, u)
+    at_other = np.array(divmod(other, w), dtype=np.float64)
+    sep = float(np.linalg.norm(at_top - at_other))
     if sep <= params.palm_peak_separation_ratio * top:
         return top_k
     t = np.linspace(0.0, 1.0, max(int(np.ceil(sep)), 2))
-    vv, uu = np.rint(big[:, None] + (small - big)[:, None] * t).astype(int)
+    vv, uu = np.rint(at_top[:, None] + (at_other - at_top)[:, None] * t).astype(int)
     if float(dt[vv, uu].min()) > float(dt.flat[other]) - params.palm_waist_m * px_per_m:
         return top_k
     t = np.arange(1.0, params.wrist_search_ratio * top + 1.0)
-    vv, uu = np.rint(big[:, None] + ((big - small) / sep)[:, None] * t).astype(int)
+    away = (at_top - at_other) / sep
+    vv, uu = np.rint(at_top[:, None] + away[:, None] * t).astype(int)
     inside = (vv >= 0) & (vv < h) & (uu >= 0) & (uu < w)
     behind = np.zeros(len(t))  # beyond the crop: no evidence of an arm going on
     behind[inside] = full[vv[inside], uu[inside]]
