@@ -47,6 +47,15 @@ class Params:
     # centre (≈ 60 mm), with 20 mm to spare, of the end of what an opening max_finger_width_m
     # wide leaves (the webs of an open hand, the curled fingers of a fist); a forearm lies beyond
     palm_reach_m: float = 0.13  # palm centre → the free end of the hand's thick part: at most
+    # under a fist the forearm may be as wide as the fist (its inscribed circle as large):
+    # the palm is then the other circle nearer the free end, a blob of its own beyond a wrist,
+    # where the largest has no wrist behind it. A wrist is about 0.7 × as broad as the hand
+    # at the metacarpals (docs/hand-model.md), so its inscribed radius about 0.8 × a palm's
+    palm_peak_ratio: float = 0.85  # the other circle: at least this × the largest radius
+    palm_peak_separation_ratio: float = 1.2  # its centre this × the largest radius away or more
+    palm_waist_m: float = 0.002  # the radius narrows at least this much between the two
+    wrist_ratio: float = 0.8  # a wrist: a radius under this × the palm circle's
+    wrist_search_ratio: float = 1.5  # looked for within this × its radius behind the palm centre
     min_palm_radius_px: float = 2.0  # a smaller inscribed circle is too few pixels for a palm
     # the inscribed circle of a palm seen edge-on is half the hand's thickness (26 mm on average,
     # docs/hand-model.md); a finger alone is no thicker than this (radii 7–12 mm)

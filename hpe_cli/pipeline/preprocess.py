@@ -84,9 +84,10 @@ def _push(camera: Camera, u: float, v: float, z: float, offset_m: float) -> np.n
 
 def _restrict_to_free_end(
     dt: np.ndarray, m8: np.ndarray, reach_px: float, arm: np.ndarray | None, step: int
-) -> None:
+) -> np.ndarray | None:
     """Zero the distance transform beyond `reach_px` (pixels) of the arm's free end, the
-    silhouette pixel (of every `step`-th) farthest from the arm.
+    silhouette pixel (of every `step`-th) farthest from the arm; returns that end (u, v) ROI
+    pixel, None (nothing zeroed) for an empty silhouette or one that leaves no arm's border.
 
     A forearm is about as wide as a palm (an upper arm wider), so the palm circle is looked
     for only near the end of the silhouette opposite to where the arm leaves it: `arm` (ROI
@@ -99,11 +100,11 @@ def _restrict_to_free_end(
         border[:, 0] = border[:, -1] = True
         by, bx = np.nonzero(border & (m8 > 0))
         if len(bx) == 0:
-            return
+            return None
         arm = np.array([bx.mean(), by.mean()])
     ys, xs = np.nonzero(m8[::step, ::step])
     if len(xs) == 0:
-        return
+        return None
     xs, ys = step * xs, step * ys
     far = int(np.argmax((xs - arm[0]) ** 2 + (ys - arm[1]) ** 2))
     fx, fy = int(xs[far]), int(ys[far])
@@ -113,11 +114,12 @@ def _restrict_to_free_end(
 
     cv2.circle(keep, (fx, fy), r, 1, -1)
     dt[keep == 0] = 0
+    return np.array([fx, fy], dtype=np.float64)
 
 
 def _restrict_to_palm_end(
     dt: np.ndarray, m8: np.ndarray, px_per_m: float, arm: np.ndarray | None, params: Params
-) -> None:
+) -> np.ndarray | None:
     """Zero the distance transform beyond `palm_reach_m` of the free end of the hand's thick
     part, what an opening `max_finger_width_m` wide leaves of the silhouette `m8`
     (`px_per_m` pixels per metre at the hand; the opening on a grid of `coarse_grid_m`).
@@ -127,17 +129,75 @@ def _restrict_to_palm_end(
     lies within a proximal phalanx and the MCP → palm-centre distance of that end, while the
     forearm, as wide as a fist (and, in a claw, wider than the palm between the gaps that
     the curled fingers leave), lies farther. Left alone when the restriction would leave no
-    palm circle of `min_palm_radius_m` (a hand seen edge-on, all of it thin).
+    palm circle of `min_palm_radius_m` (a hand seen edge-on, all of it thin). Returns the
+    thick part's free end (u, v) ROI pixel, None where it left `dt` alone.
     """
 
     radius_px = 0.5 * params.max_finger_width_m * px_per_m
     thick = coarse_open(m8, radius_px, params.coarse_grid_m * px_per_m)
     if not thick.any():
-        return
+        return None
     near = dt.copy()
-    _restrict_to_free_end(near, thick, params.palm_reach_m * px_per_m, arm, params.free_end_step_px)
+    end = _restrict_to_free_end(
+        near, thick, params.palm_reach_m * px_per_m, arm, params.free_end_step_px
+    )
     if float(near.max()) >= max(params.min_palm_radius_px, params.min_palm_radius_m * px_per_m):
         dt[...] = near
+        return end
+    return None
+
+
+def _palm_peak(
+    dt: np.ndarray, full: np.ndarray, end: np.ndarray, px_per_m: float, params: Params
+) -> int:
+    """Flat index into `dt` (the distance transform where the palm may lie; `full` the whole
+    silhouette's, `px_per_m` pixels per metre) of the palm circle's centre: the largest
+    inscribed circle, unless that lies on a forearm as wide as a fist. Then the palm is the
+    other local maximum (nothing larger within `min_palm_radius_m`) nearest the hand's free
+    end `end` (ROI pixel (u, v)), if it is a blob of its own: at least `palm_peak_ratio` ×
+    the largest radius, its centre more than `palm_peak_separation_ratio` × that radius away,
+    narrowing between the two (the least radius on the segment joining them) by at least
+    `palm_waist_m` (the wrist), and no wrist behind the largest circle (no radius under
+    `wrist_ratio` × its own within `wrist_search_ratio` × it, away from the free end): a
+    palm has one, a forearm goes on as wide."""
+    import cv2
+
+    top_k = int(np.argmax(dt))
+    top = float(dt.flat[top_k])
+    # the local maxima on a grid of `coarse_grid_m` (a palm circle is far wider), the chosen
+    # one then placed at full resolution
+    f = max(1, int(params.coarse_grid_m * px_per_m))
+    small = dt[::f, ::f]
+    local = _disc(params.min_palm_radius_m * px_per_m / f)
+    peaks = (small >= cv2.dilate(small, local)) & (small >= params.palm_peak_ratio * top)
+    n, labels = cv2.connectedComponents((peaks & (small > 0)).astype(np.uint8), connectivity=8)
+    if n <= 2:
+        return top_k
+    ys, xs = np.nonzero(labels)
+    near = int(np.argmin((f * xs - end[0]) ** 2 + (f * ys - end[1]) ** 2))
+    blob = labels == labels[ys[near], xs[near]]
+    k = int(np.argmax(np.where(blob, small, -1.0)))
+    h, w = dt.shape
+    sv, su = divmod(k, small.shape[1])
+    win = dt[max(f * sv - f, 0) : f * sv + f + 1, max(f * su - f, 0) : f * su + f + 1]
+    wv, wu = divmod(int(np.argmax(win)), win.shape[1])
+    other = (max(f * sv - f, 0) + wv) * w + max(f * su - f, 0) + wu
+    at_top = np.array(divmod(top_k, w), dtype=np.float64)  # (v, u)
+    at_other = np.array(divmod(other, w), dtype=np.float64)
+    sep = float(np.linalg.norm(at_top - at_other))
+    if sep <= params.palm_peak_separation_ratio * top:
+        return top_k
+    t = np.linspace(0.0, 1.0, max(int(np.ceil(sep)), 2))
+    vv, uu = np.rint(at_top[:, None] + (at_other - at_top)[:, None] * t).astype(int)
+    if float(dt[vv, uu].min()) > float(dt.flat[other]) - params.palm_waist_m * px_per_m:
+        return top_k
+    t = np.arange(1.0, params.wrist_search_ratio * top + 1.0)
+    away = (at_top - at_other) / sep
+    vv, uu = np.rint(at_top[:, None] + away[:, None] * t).astype(int)
+    inside = (vv >= 0) & (vv < h) & (uu >= 0) & (uu < w)
+    behind = np.zeros(len(t))  # beyond the crop: no evidence of an arm going on
+    behind[inside] = full[vv[inside], uu[inside]]
+    return top_k if behind.min() <= params.wrist_ratio * top else other
 
 
 def _forearm_sign(
@@ -273,15 +333,20 @@ def palm_circle(
     """The palm centre (§2.1): the maximum of the distance transform of the closed hand
     silhouette `m8` (uint8), looked for within `hand_reach_m` of the arm's free end and
     `palm_reach_m` of the hand's thick part's (`arm`: ROI pixel where the arm leaves, or
-    None). Returns (u, v) ROI pixel and the inscribed radius (px)."""
+    None), or the circle nearer that end where the maximum lies on a forearm as wide as a
+    fist (`_palm_peak`). Returns (u, v) ROI pixel and the inscribed radius (px)."""
     import cv2
 
     dt = cv2.distanceTransform(m8, cv2.DIST_L2, cv2.DIST_MASK_5)
     # a mask without any background has no finite distance (OpenCV gives about 1e38)
     np.minimum(dt, float(max(dt.shape)), out=dt)
-    _restrict_to_free_end(dt, m8, params.hand_reach_m * px_per_m, arm, params.free_end_step_px)
-    _restrict_to_palm_end(dt, m8, px_per_m, arm, params)
-    k = int(np.argmax(dt))
+    full = dt.copy()
+    end = _restrict_to_free_end(
+        dt, m8, params.hand_reach_m * px_per_m, arm, params.free_end_step_px
+    )
+    palm_end = _restrict_to_palm_end(dt, m8, px_per_m, arm, params)
+    end = palm_end if palm_end is not None else end
+    k = int(np.argmax(dt)) if end is None else _palm_peak(dt, full, end, px_per_m, params)
     pv, pu = divmod(k, dt.shape[1])
     return pu, pv, float(dt[pv, pu])
 

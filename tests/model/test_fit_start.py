@@ -1,5 +1,7 @@
 """Held frames that no detection starts are started by fitting the model to the depth."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -19,15 +21,20 @@ PALM = [0, *(TIP_JOINTS[1:] - 3)]  # the wrist and the MCPs of index … little
 # no detection can start the model: it needs more fingers than a hand has
 NO_DETECTION = ModelParams(min_fingers_for_detection=6)
 P = ModelParams()
+# the pipeline's largest inscribed circle as the palm's, even on a forearm as wide as a fist
+# (preprocess._palm_peak off), as where the circle beyond the wrist is not found
+LARGEST = dataclasses.replace(Params(), palm_peak_ratio=1.01)
 
 
-def _track(root, script: str, seed: int, renderer: str, params: ModelParams):
+def _track(
+    root, script: str, seed: int, renderer: str, params: ModelParams, pipe: Params | None = None
+):
     cap_dir = root / f"{script}-{renderer}-{seed}"
     if not cap_dir.exists():  # rendered once per module
         random_hand(cap_dir, script, seed, "right", 0.6, renderer)
     gt = read_pose_sequence(cap_dir / GROUND_TRUTH)
     with open_capture(cap_dir) as cap:
-        pipeline = FramePipeline(cap.camera, Params(), "right")
+        pipeline = FramePipeline(cap.camera, pipe or Params(), "right")
         frames = [(pipeline.process_frame(fr), fr.timestamp_s) for fr in cap]
         profile = average_profile([], "right", params, camera=cap.camera)
         fill = BackwardFill(ModelTracker(profile, params, cap.camera), params.max_backward_frames)
@@ -130,9 +137,10 @@ def test_a_fit_that_explains_the_depth_worse_than_the_limit_starts_nothing(root)
 
 @pytest.mark.parametrize("seed", [4503, 4504])
 def test_a_fist_whose_knuckles_look_like_fingers_starts_where_the_depth_fits_it(root, seed):
-    """A mesh fist (random anatomy) at 0.6 m, the average hand: its palm circle lies on the
-    forearm, as wide as the fist, and the knuckles around it count as stretched fingers, so
-    a detection starts the model with its palm on the forearm. A fit start tried beside it
+    """A mesh fist (random anatomy) at 0.6 m, the average hand, its palm circle the largest
+    (`LARGEST`, as where the circle beyond the wrist is not found): it lies on the forearm,
+    as wide as the fist, and the knuckles around it count as stretched fingers, so a
+    detection starts the model with its palm on the forearm. A fit start tried beside it
     explains the depth better and places the hand: the wrist at least 10 mm nearer the
     truth and the mean 21-joint error under 0.7 of the detection's (old code: 45 and 71 mm
     wrist, 38.5 and 56.7 mm joints; with the fit 12 and 27 mm, 17.4 and 32.7 mm). With the
@@ -149,7 +157,7 @@ def test_a_fist_whose_knuckles_look_like_fingers_starts_where_the_depth_fits_it(
         "detection": ModelParams(fit_instead=False, held_fit=False),
     }
     for name, params in starts.items():
-        gt, _, out = _track(root, "fist-only", seed, "mesh", params)
+        gt, _, out = _track(root, "fist-only", seed, "mesh", params, LARGEST)
         joints = np.array([tf.model.joints for tf in out])
         err = np.linalg.norm(joints - gt.joints, axis=-1)
         assert np.isfinite(err).all(axis=1).mean() >= 0.9
@@ -159,14 +167,36 @@ def test_a_fist_whose_knuckles_look_like_fingers_starts_where_the_depth_fits_it(
     assert fit[1] < 0.7 * det[1], errs
 
 
+def test_a_fist_whose_palm_circle_lies_on_the_fist_starts_by_a_fit_and_is_posed_nearer_the_truth(
+    root,
+):
+    """The mesh fist 4504 with the pipeline's palm circle on the fist (`_palm_peak`): no
+    knuckle lies a finger out of it, no detection starts the model, and a fit start does;
+    the mean 21-joint error is at least 4 mm below that with the circle on the forearm
+    (13.2 against 19.9 mm, 2026-12-25; the wrist, which a fist hides, lies farther off:
+    23.5 against 12.1 mm)."""
+    errs = {}
+    for name, pipe in (("fist", None), ("forearm", LARGEST)):
+        gt, _, out = _track(root, "fist-only", 4504, "mesh", P, pipe)
+        joints = np.array([tf.model.joints for tf in out])
+        err = np.linalg.norm(joints - gt.joints, axis=-1)
+        assert np.isfinite(err).all(axis=1).mean() >= 0.9
+        errs[name] = np.nanmean(err) * 1000
+        if name == "fist":
+            started = [tf.model for tf in out if tf.model.status == "reinitialised"]
+            assert started and all("fitting the depth" in m.note for m in started), started
+    assert errs["fist"] < errs["forearm"] - 4.0, errs
+
+
 @pytest.mark.parametrize(
     ("seed", "distance_m", "hand"), [(9600, 0.5, "right"), (9603, 0.74, "left")]
 )
 def test_a_fit_explains_the_forearm_past_the_wrist_and_places_the_palm_on_the_hand(
     tmp_path, seed, distance_m, hand
 ):
-    """A mesh fist (random anatomy, no calibration frame): the hand's points run on past the
-    wrist onto the forearm as far as the forearm cut leaves them. A fit that leaves them
+    """A mesh fist (random anatomy, no calibration frame), its palm circle the largest
+    (`LARGEST`: on the forearm): the hand's points run on past the wrist onto the forearm as
+    far as the forearm cut leaves them. A fit that leaves them
     unexplained slides the curled model down onto the forearm, where it covers them too (the
     wrist 34–42 mm off); a fit that explains them by a forearm past the wrist (`ModelParams.
     forearm_radius_m`) places the palm on the hand: the wrist within 20 mm of the truth, and
@@ -184,7 +214,7 @@ def test_a_fit_explains_the_forearm_past_the_wrist_and_places_the_palm_on_the_ha
     for radius in (ModelParams().forearm_radius_m, 0.0):
         out = tmp_path / f"forearm-{radius}.h5"
         params = ModelParams(forearm_radius_m=radius, depth_refine=False, held_fit=False)
-        run_track(CaptureRequest(cap), out, hand=hand, quiet=True, model_params=params)
+        run_track(CaptureRequest(cap), out, LARGEST, hand=hand, quiet=True, model_params=params)
         joints = read_pose_sequence(out).joints
         assert np.isfinite(joints).all(axis=(1, 2)).mean() >= 0.9
         wrist[radius] = np.nanmean(np.linalg.norm(joints[:, 0] - gt[:, 0], axis=-1)) * 1000

@@ -1,6 +1,8 @@
 """The model tracker's global pose on captures where the frame's own palm circle goes wrong
 (on the forearm of a tilted hand, under a fist): the tracked palm must not follow it."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -8,9 +10,13 @@ from hpe_cli.capture.open import CaptureRequest
 from hpe_cli.commands.synth import GROUND_TRUTH
 from hpe_cli.commands.track import run_track
 from hpe_cli.io.pose_sequence import read_pose_sequence
+from hpe_cli.pipeline.params import Params
 from tests.synth_captures import random_hand
 
 MCP = [5, 9, 13, 17]
+# the pipeline's largest inscribed circle as the palm's, even on a forearm as wide as a fist
+# (preprocess._palm_peak off): the circle on the forearm these tests are about
+LARGEST = dataclasses.replace(Params(), palm_peak_ratio=1.01)
 
 
 @pytest.mark.parametrize(
@@ -34,7 +40,7 @@ def test_the_palm_stays_on_the_hand_when_the_palm_circle_jumps_to_the_forearm(
     cap = tmp_path / "cap"
     random_hand(cap, script, seed, "right", distance_m, "mesh", max_frames=frames)
     out = tmp_path / "poses.h5"
-    run_track(CaptureRequest(cap), out, quiet=True)
+    run_track(CaptureRequest(cap), out, LARGEST, quiet=True)
     est = read_pose_sequence(out).joints[:, MCP]
     gt = read_pose_sequence(cap / GROUND_TRUTH).joints[:, MCP]
     err = np.linalg.norm(est - gt, axis=2).mean(axis=1)
@@ -137,17 +143,19 @@ def test_a_hand_is_not_turned_over_onto_fewer_of_its_fingertips(tmp_path):
 
 def test_a_fist_after_a_failed_icp_is_held_rather_than_restarted_on_the_forearm(tmp_path):
     """`hidden`'s fist (a right mesh hand at 0.77 m, random anatomy 9402, one of the seeds
-    `bench/accuracy.py --first-seed 9400` reports): the palm ICP fails as the hand closes,
-    and the fist's knuckles around a palm circle on the forearm count as four stretched
-    fingers, enough for a fresh detection. That restart put the wrist 72–93 mm off for the
-    fist's eight frames (joints 74.8 mm; 60.7 over the capture). The detection fits the depth
-    worse than the held pose, which is kept and steps toward the depth instead: the wrist
-    within 25 mm on each of those frames (5–17 mm; joints 14.3, 19.8 over the capture; 4–7
-    mm since the fit start's polish). Without that check, the fit a re-initialisation from a
-    detection tries (`fit_instead`, 2026-12-24) also keeps the wrist within 25 mm (14–19).
-    The held pose is held here (`held_fit` off): fitted to the depth instead, as by default
-    since 2026-12-25, the fist's last two frames move their wrists 31–35 mm off (the depth
-    fit's optimum lies toward the camera of a mesh fist)."""
+    `bench/accuracy.py --first-seed 9400` reports), its palm circle the largest (`LARGEST`):
+    the palm ICP fails as the hand closes, and the fist's knuckles around a palm circle on
+    the forearm count as four stretched fingers, enough for a fresh detection. That restart
+    put the wrist 72–93 mm off for the fist's eight frames (joints 74.8 mm; 60.7 over the
+    capture). The detection fits the depth worse than the held pose, which is kept and steps
+    toward the depth instead: the wrist within 25 mm on each of those frames (5–17 mm;
+    joints 14.3, 19.8 over the capture; 4–7 mm since the fit start's polish). Without that
+    check, the fit a re-initialisation from a detection tries (`fit_instead`, 2026-12-24)
+    also keeps the wrist within 25 mm (14–19). The held pose is held here (`held_fit` off):
+    fitted to the depth instead, as by default since 2026-12-25, the fist's last two frames
+    move their wrists 31–35 mm off (the depth fit's optimum lies toward the camera of a mesh
+    fist). With the circle on the fist (`_palm_peak`) no detection comes, and by default the
+    capture's joints are 18.2 mm off (25.8 with the largest circle, 2026-12-25)."""
     from hpe_cli.model.params import ModelParams
 
     cap = tmp_path / "cap"
@@ -162,7 +170,7 @@ def test_a_fist_after_a_failed_icp_is_held_rather_than_restarted_on_the_forearm(
         "none": ModelParams(override_depth_margin_m=1.0, fit_instead=False, held_fit=False),
     }.items():
         out = tmp_path / f"{name}.h5"
-        run_track(CaptureRequest(cap), out, hand="right", quiet=True, model_params=params)
+        run_track(CaptureRequest(cap), out, LARGEST, hand="right", quiet=True, model_params=params)
         joints = read_pose_sequence(out).joints[fist]
         wrist[name] = np.linalg.norm(joints[:, 0] - gt.joints[fist, 0], axis=-1) * 1000
     assert fist.sum() == 8

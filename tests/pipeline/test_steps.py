@@ -74,6 +74,34 @@ def test_the_palm_centre_is_the_inscribed_circles_centre_on_the_hand_not_on_the_
     assert abs(r - R_PX) <= 2
 
 
+def test_a_fists_palm_circle_stays_on_the_fist_above_a_forearm_as_wide():
+    """A fist (a disc 36 px in radius), a wrist 56 px wide, and a forearm 76 px wide down to
+    the border: the forearm's inscribed circle (38 px) is the largest, and it has no wrist
+    behind it."""
+    m = np.zeros((240, 240), np.uint8)
+    cv2.circle(m, (120, 90), 36, 1, -1)
+    cv2.rectangle(m, (92, 110), (147, 140), 1, -1)
+    cv2.rectangle(m, (82, 140), (157, 239), 1, -1)
+    pu, pv, r = palm_circle(m, PX_PER_M, np.array([120.0, 239.0]), P)
+    assert np.hypot(pu - 120, pv - 90) <= 3
+    assert abs(r - 36) <= 2
+
+
+def test_a_palm_keeps_its_circle_below_fingers_held_together_in_a_blob_nearly_as_wide():
+    """A palm (radius 40 px) with a wrist 50 px wide behind it and a forearm 60 px wide,
+    and beyond a neck 60 px wide a blob of fingers held together (radius 35 px), nearer
+    the hand's free end: the palm has a wrist behind it, so it stays the palm."""
+    m = np.zeros((240, 240), np.uint8)
+    cv2.circle(m, (120, 140), 40, 1, -1)
+    cv2.circle(m, (120, 60), 35, 1, -1)
+    cv2.rectangle(m, (90, 60), (149, 140), 1, -1)  # the neck
+    cv2.rectangle(m, (95, 170), (144, 200), 1, -1)  # the wrist
+    cv2.rectangle(m, (90, 200), (149, 239), 1, -1)  # the forearm
+    pu, pv, r = palm_circle(m, PX_PER_M, np.array([120.0, 239.0]), P)
+    assert np.hypot(pu - 120, pv - 140) <= 3
+    assert abs(r - 40) <= 2
+
+
 @pytest.mark.parametrize("arm", [np.array([120.0, 239.0]), None])
 def test_the_forearm_direction_points_down_the_arm(arm):
     """Told where the arm leaves the blob, and without (the arm runs on at the ROI border)."""
