@@ -195,8 +195,15 @@ def register(
     to point crawls); a point-to-plane solve that slides the palm farther than
     `icp_max_speed_m_s` × `dt_s`, or turns it faster than `icp_max_turn_deg_s` (a small,
     flat patch leaves it free along the plane and about its normal), is redone point to
-    point; a step that still does is not taken. `dt_s` (s) is the time since the previous
-    frame, `params.default_frame_interval_s` if not given."""
+    point; a step that still does is not taken. A point-to-plane solve that fails outright
+    is not redone: on a small, nearly flat patch the solve is nearly singular along the
+    plane and may throw the palm far off, fitting nothing (470 of 1982 palm ICPs on the
+    captures of `bench/accuracy.py --first-seed 9400` end with fitness 0), and point to
+    point then fits the partial palm wrongly, where the tracker's fallbacks (a detection,
+    the depth fit) place the hand better (the mean 21-joint error of `hidden` on those
+    seeds: 20.3 mm redone, 17.1 not; 2026-12-25).
+    `dt_s` (s) is the time since the previous frame, `params.default_frame_interval_s` if
+    not given."""
     o3d = _open3d()
 
     if dt_s is None:
