@@ -664,6 +664,12 @@ def average_profile(
     seen stretched, is the median of those fingers' scales and of the palm's inscribed
     radius against the average hand's breadth (one vote among them: a fist shows no
     finger, a pointing hand one); all kept within `min_average_scale` … `max_average_scale`.
+    Under curled fingers the circle is the closed hand's, smaller (median radius 0.82 × half
+    the drawn breadth, 76 mm × the anatomy's breadth scale, on the mesh hand's fists, 0.86
+    on its pointing hands; 0.94 and 0.95 on the capsule hand's), but leaving those frames
+    out (the average hand for a fist, the stretched fingers alone for a pointing hand)
+    tracked worse on seeds 9400… (pointing mesh hands 18.2 → 25.6 mm, fists as before on
+    average, single captures 5–35 mm either way; 2026-12-25).
     The frame's palm circle has its centre where it lies on a hand, toward the thumb
     (`anatomy.PALM_CIRCLE_CENTRE_MM`, docs/hand-model.md)."""
     from hpe_cli.model.anatomy import AVERAGE_HAND_BREADTH_MM, PALM_CIRCLE_CENTRE_MM

@@ -647,7 +647,10 @@ class ModelTracker:
         detection, when it explains the depth better than the detected pose just set by
         `fit_instead_margin_m`: a fist's knuckles and thumb around a palm circle on the
         forearm look like stretched fingers. The two are compared before the fit's polish
-        (`_polish`, which the detection does not get); the fit taken is polished. None: keep
+        (`_polish`, which the detection does not get); the fit taken is polished. The grid's
+        best must be a hand (`_fit_start`'s checks) before its polish: checked after it
+        instead, 10 more fits replaced detections on seeds 9300… and 9400…, two nearer the
+        truth (by 50 and 12 mm), three farther (by 67, 25 and 16 mm; 2026-12-25). None: keep
         the detection."""
         p = self.params
         if not p.fit_instead:
