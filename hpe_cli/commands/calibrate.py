@@ -193,7 +193,11 @@ def calibrate_capture(
             )
     if average == "always" or (average == "fallback" and not any(c.ok for c in cals)):
         if not any(c.ok for c in cals) and not told:
-            hand = _hand_by_depth(cap, cals, params, model_params, hints, name)
+            scored = {hand: cals}
+            hand = _hand_by_depth(
+                cap, scored, params, model_params, hints, name, frame, stride, quiet
+            )
+            cals = scored[hand]
         profile = average_profile(cals, hand, model_params, name, cap.camera, str(cap.path))
         return Calibration(profile, [], cals, method="average")
     if not any(c.ok for c in cals):
@@ -232,17 +236,27 @@ def check_hand(path, hand: str, sides: list[float], what: str, min_frames: int) 
 
 def _hand_by_depth(
     cap: Capture,
-    cals: list[FrameCalibration],
+    scored: dict[str, list[FrameCalibration]],
     params: Params,
     model_params: ModelParams,
     hints: Hints | None,
     name: str,
+    frame: int | None = None,
+    stride: int = 1,
+    quiet: bool = True,
 ) -> str:
     """No frame calibrates and no --hand: the hand whose average model agrees better with the
     depth of the first `handedness_frames` frames from the first with a hand
-    (model.handedness); right when they do not tell."""
+    (model.handedness); right when they do not tell. `scored`: the capture's frames
+    calibrated as one hand (score_capture), by hand; the other hand's are added to it, since
+    the pipeline names the fingers from the thumb's side and each hand's average profile
+    scales its fingers by the fingertips it names."""
     from hpe_cli.model.handedness import tell_hand
 
+    for h in ("right", "left"):
+        if h not in scored:
+            scored[h] = score_capture(cap, params, model_params, h, frame, quiet, hints, stride)
+    cals = scored["right"]
     first = next((c.index for c in cals if c.palm_center is not None), None)
     if first is None:
         log.warning("no --hand, and no frame shows a hand: taking it for a right hand")
@@ -256,7 +270,7 @@ def _hand_by_depth(
             yield pipeline.process_frame(fr, hints), fr.timestamp_s
 
     profiles = {
-        h: average_profile(cals, h, model_params, name, cap.camera, str(cap.path))
+        h: average_profile(scored[h], h, model_params, name, cap.camera, str(cap.path))
         for h in ("right", "left")
     }
     verdict = tell_hand(results, profiles, cap.camera, model_params)

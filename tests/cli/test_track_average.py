@@ -123,3 +123,34 @@ def test_a_hand_that_never_shows_enough_fingers_for_a_detection_is_told_by_its_d
         assert f.attrs["hand"] == "left"
     r = run_hpe("evaluate", str(out), str(cap / "ground_truth.h5"), "--json")
     assert json.loads(r.stdout)["joints"]["mean_mm"] <= 25.0
+
+
+def test_a_hand_told_by_its_depth_is_scaled_and_tracked_as_if_told(tmp_path, run_hpe):
+    """A left mesh hand that only points (random anatomy 7302, 0.5 m), no --hand: the frames
+    were scored as a right hand's before the depth told the hand, and the pipeline names
+    the fingers from the thumb's side, so the average hand was scaled by fingertips named
+    for the other hand (its 21 joints 42.3 mm off against 18.6 with --hand left,
+    2026-12-25). Scored again as the hand the depth tells, the profile and the joints are
+    those of --hand left."""
+    cap = tmp_path / "cap"
+    r = run_hpe(
+        "synth", "-o", str(cap), "--script", "point-only", "--seed", "7302", "--anatomy",
+        "random", "--hand", "left", "--distance", "0.5", "--out-fps", "10", "--no-wall",
+        "--renderer", "mesh", "-q",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    runs = {"depth": [], "told": ["--hand", "left"]}
+    shapes, mm = {}, {}
+    for name, extra in runs.items():
+        out = tmp_path / f"{name}.h5"
+        r = run_hpe("track", str(cap), "-o", str(out), *extra)
+        assert r.returncode == 0, r.stderr
+        assert ("a left hand by the depth" in r.stderr) == (name == "depth"), r.stderr
+        with h5py.File(out) as f:
+            assert f.attrs["hand"] == "left"
+            profile = json.loads(f.attrs["profile"])
+        shapes[name] = [profile["finger_lengths_m"], profile["roots_m"]]
+        r = run_hpe("evaluate", str(out), str(cap / "ground_truth.h5"), "--json")
+        mm[name] = json.loads(r.stdout)["joints"]["mean_mm"]
+    assert shapes["depth"] == shapes["told"]
+    assert abs(mm["depth"] - mm["told"]) < 0.5 and mm["depth"] <= 25.0, mm
