@@ -253,14 +253,15 @@ def _hand_by_depth(
     scales its fingers by the fingertips it names."""
     from hpe_cli.model.handedness import tell_hand
 
-    for h in ("right", "left"):
-        if h not in scored:
-            scored[h] = score_capture(cap, params, model_params, h, frame, quiet, hints, stride)
-    cals = scored["right"]
+    cals = next(iter(scored.values()))
     first = next((c.index for c in cals if c.palm_center is not None), None)
     if first is None:
         log.warning("no --hand, and no frame shows a hand: taking it for a right hand")
+        scored.setdefault("right", cals)
         return "right"
+    for h in ("right", "left"):
+        if h not in scored:
+            scored[h] = score_capture(cap, params, model_params, h, frame, quiet, hints, stride)
     stop = min(first + model_params.handedness_frames, len(cap))
 
     def results(hand: str):
